@@ -1,0 +1,40 @@
+# flocking with 5 robots: GAT Q-network + DQN over 32 environments.
+# Rewards are per robot (shared_reward: false): each robot learns from its own terms;
+# the team return reported in evaluation is the sum over robots either way.
+name: t2_flocking
+seed: 0
+device: cpu
+threads: 1
+task:
+  name: flocking
+  n_agents: 5
+  num_envs: 32
+  max_steps: 100
+  topology: full
+  options:
+    shared_reward: false
+model:
+  name: gat_q
+  options:
+    preset: default
+learner:
+  name: dqn
+  options:
+    buffer_size: 100000
+    batch_size: 256
+    gamma: 0.99
+    optimizer: adam
+    lr: 0.0003
+    tau: 0.005
+    double_dqn: true
+    updates_per_step: 2
+    learning_starts: 2000
+    reward_scale: 0.1
+    eps_schedule: linear
+    eps_start: 1.0
+    eps_end: 0.05
+    eps_duration: 40000
+train:
+  total_transitions: 160000
+  log_every: 3200
+  checkpoint_every: 32000

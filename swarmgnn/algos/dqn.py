@@ -1,0 +1,181 @@
+"""DQN over B environments at once, on graph observations.
+
+Every robot is one Q-learner with shared parameters: `Q(graph)[b, i, a]`. All counts
+(buffer capacity, target-update period, schedules, learning start) are in transitions of
+one environment, so the same numbers mean the same thing at any B.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from swarmgnn.algos.replay import ReplayBuffer
+from swarmgnn.algos.schedules import EpsilonSchedule
+from swarmgnn.core.env import Observation, TeamEnv
+from swarmgnn.core.errors import ConfigError
+
+
+@dataclass
+class DQNConfig:
+    """DQN settings. Defaults follow the thesis where it gives them (batch 256, gamma 0.99,
+    Huber loss, RMSprop 1e-4, buffer 6000, epsilon 0.99 -> 0.05 with x0.9 per episode)."""
+
+    buffer_size: int = 6000
+    batch_size: int = 256
+    gamma: float = 0.99
+    lr: float = 1e-4
+    optimizer: str = "rmsprop"
+    grad_clip: float = 10.0
+    target_update: int = 1000
+    tau: float | None = None
+    eps_schedule: str = "exponential"
+    eps_start: float = 0.99
+    eps_end: float = 0.05
+    eps_decay: float = 0.9
+    eps_duration: int = 50_000
+    double_dqn: bool = False
+    updates_per_step: int = 1
+    learning_starts: int = 1000
+    reward_scale: float = 1.0
+
+    def validate(self) -> None:
+        positive = ("buffer_size", "batch_size", "target_update", "learning_starts", "eps_duration")
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise ConfigError(f"learner.{name}", f"must be >= 1, got {getattr(self, name)}")
+        if self.updates_per_step < 0:
+            raise ConfigError("learner.updates_per_step", f"must be >= 0, got {self.updates_per_step}")
+        if not 0 <= self.gamma <= 1:
+            raise ConfigError("learner.gamma", f"must be in [0, 1], got {self.gamma}")
+        if self.lr <= 0:
+            raise ConfigError("learner.lr", f"must be > 0, got {self.lr}")
+        if self.tau is not None and not 0 < self.tau <= 1:
+            raise ConfigError("learner.tau", f"must be in (0, 1] or null, got {self.tau}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ConfigError("learner.optimizer", f"unknown {self.optimizer!r}; allowed: {', '.join(OPTIMIZERS)}")
+
+
+OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam}
+
+
+class DQN:
+    """Collects from a `TeamEnv` with epsilon-greedy actions and learns Q-values.
+
+    Call `iterate()` repeatedly: one batched env step (B transitions) then
+    `updates_per_step` gradient updates. Truncated episodes bootstrap from the final
+    observation the env reports; only `terminated` cuts the bootstrap.
+
+    Args:
+        env: the batched task (gives observations, rewards and its graph builder).
+        q_net: maps a `GraphBatch` to Q-values `[B, N, n_actions]`.
+    """
+
+    def __init__(self, env: TeamEnv, q_net: nn.Module, config: DQNConfig) -> None:
+        config.validate()
+        self.env = env
+        self.config = config
+        self.q_net = q_net
+        self.target_net = copy.deepcopy(q_net).requires_grad_(False)
+        self.optimizer = OPTIMIZERS[config.optimizer](q_net.parameters(), lr=config.lr)
+        self.buffer = ReplayBuffer(config.buffer_size, env.device)
+        self.epsilon = EpsilonSchedule(
+            config.eps_schedule, config.eps_start, config.eps_end, config.eps_decay, config.eps_duration, env.max_steps
+        )
+        self.transitions = 0
+        self.updates = 0
+        self.target_syncs = 0
+        self.obs: Observation | None = None
+
+    def start(self, seed: int) -> None:
+        self.obs = self.env.reset(seed=seed)
+
+    def q_values(self, obs: Observation, net: nn.Module | None = None) -> Tensor:
+        """`[B, N, n_actions]` Q-values of a batched observation."""
+        return (net or self.q_net)(self.env.graph_builder(obs))
+
+    @torch.no_grad()
+    def act(self, obs: Observation, epsilon: float) -> Tensor:
+        greedy = self.q_values(obs).argmax(dim=-1)
+        explore = torch.rand(greedy.shape, device=greedy.device) < epsilon
+        random_actions = self.env.action_space.sample(tuple(greedy.shape), device=greedy.device)
+        return torch.where(explore, random_actions, greedy)
+
+    def iterate(self) -> dict[str, object]:
+        """One batched env step and its updates. Returns scalars and, at episode ends,
+        `episodes`: the step's info restricted to the finished environments."""
+        if self.obs is None:
+            raise RuntimeError("call start(seed) first")
+        epsilon = self.epsilon(self.transitions)
+        actions = self.act(self.obs, epsilon)
+        result = self.env.step(actions)
+        self.buffer.add(self.obs, actions, result.reward, result.final_obs, result.terminated)
+        self.obs = result.obs
+        self.transitions += self.env.num_envs
+
+        stats: dict[str, object] = {"epsilon": epsilon}
+        if len(self.buffer) >= min(self.config.learning_starts, self.config.buffer_size):
+            losses = [self.update() for _ in range(self.config.updates_per_step)]
+            if losses:
+                stats["loss"] = sum(losses) / len(losses)
+        self._sync_target()
+        done = result.done
+        if bool(done.any()):
+            stats["episodes"] = {k: v[done] for k, v in result.info.items() if k != "team_reward"}
+        return stats
+
+    def update(self) -> float:
+        cfg = self.config
+        batch = self.buffer.sample(cfg.batch_size)
+        q = self.q_values(batch.obs).gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)
+        with torch.no_grad():
+            next_q_target = self.q_values(batch.next_obs, self.target_net)
+            if cfg.double_dqn:
+                best = self.q_values(batch.next_obs).argmax(dim=-1, keepdim=True)
+                next_q = next_q_target.gather(-1, best).squeeze(-1)
+            else:
+                next_q = next_q_target.max(dim=-1).values
+            alive = (~batch.terminated).float().unsqueeze(-1)
+            target = cfg.reward_scale * batch.rewards + cfg.gamma * alive * next_q
+        loss = F.smooth_l1_loss(q, target)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.q_net.parameters(), cfg.grad_clip)
+        self.optimizer.step()
+        self.updates += 1
+        if cfg.tau is not None:
+            with torch.no_grad():
+                for p, tp in zip(self.q_net.parameters(), self.target_net.parameters(), strict=True):
+                    tp.lerp_(p, cfg.tau)
+        return float(loss.detach())
+
+    def _sync_target(self) -> None:
+        if self.config.tau is not None:
+            return
+        due = self.transitions // self.config.target_update
+        if due > self.target_syncs:
+            self.target_net.load_state_dict(self.q_net.state_dict())
+            self.target_syncs = due
+
+    def state_dict(self) -> dict[str, object]:
+        return {
+            "q_net": self.q_net.state_dict(),
+            "target_net": self.target_net.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "counters": {"transitions": self.transitions, "updates": self.updates, "target_syncs": self.target_syncs},
+        }
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self.q_net.load_state_dict(state["q_net"])  # type: ignore[arg-type]
+        self.target_net.load_state_dict(state["target_net"])  # type: ignore[arg-type]
+        self.optimizer.load_state_dict(state["optimizer"])  # type: ignore[arg-type]
+        self.buffer.load_state_dict(state["buffer"])  # type: ignore[arg-type]
+        counters = state["counters"]
+        self.transitions = int(counters["transitions"])  # type: ignore[index]
+        self.updates = int(counters["updates"])  # type: ignore[index]
+        self.target_syncs = int(counters["target_syncs"])  # type: ignore[index]

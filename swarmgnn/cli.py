@@ -1,0 +1,210 @@
+"""The `swarmgnn` command: train, eval, plot, render, bench, list."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from swarmgnn.core.errors import ConfigError, SwarmgnnError
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True)
+console = Console()
+
+
+def _fail(err: Exception) -> None:
+    typer.echo(f"error: {err}", err=True)
+    raise typer.Exit(code=2)
+
+
+def _int_list(text: str, field: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(field, f"expected comma-separated integers, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise ConfigError(field, f"team sizes must be integers >= 1, got {text!r}")
+    return values
+
+
+@app.command()
+def train(
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="experiment YAML (see configs/)")] = None,
+    overrides: Annotated[list[str] | None, typer.Argument(help="key.path=value overrides")] = None,
+    resume: Annotated[Path | None, typer.Option(help="continue the run in this folder from its last checkpoint")] = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="run folder (default runs/NAME-seedS)")] = None,
+    device: Annotated[str | None, typer.Option(help="cpu or cuda")] = None,
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Train a policy; writes a run folder (config, metrics CSV + TensorBoard, checkpoints)."""
+    from swarmgnn.experiment.config import config_from_dict, load_config, merge, parse_overrides
+    from swarmgnn.experiment.train import load_run_config
+    from swarmgnn.experiment.train import train as run_training
+
+    try:
+        extra = list(overrides or [])
+        if device is not None:
+            extra.append(f"device={device}")
+        if resume is not None:
+            if config is not None:
+                raise ConfigError("--resume", "takes the run's own config; do not pass --config with it")
+            run_dir = resume
+            cfg = load_run_config(run_dir)
+            if extra:
+                cfg = config_from_dict(merge(cfg.to_dict(), parse_overrides(extra)))
+        else:
+            if config is None:
+                raise ConfigError("--config", "a config file is required (or --resume RUN)")
+            cfg = load_config(config, extra)
+            run_dir = out or Path("runs") / f"{cfg.name}-seed{cfg.seed}"
+            if (run_dir / "checkpoints" / "last.pt").exists():
+                raise ConfigError("--out", f"{str(run_dir)!r} already holds a trained run; use --resume or another --out")
+        summary = run_training(cfg, run_dir, resume=resume is not None, show_progress=progress)
+    except SwarmgnnError as err:
+        _fail(err)
+    console.print(f"run folder: {run_dir}  ({summary['transitions']} transitions, {summary['wall_time']:.0f} s)")
+
+
+@app.command("eval")
+def eval_cmd(
+    run: Annotated[Path, typer.Argument(help="run folder")],
+    episodes: Annotated[int, typer.Option(help="episodes per team size (run in parallel)")] = 100,
+    agents: Annotated[str | None, typer.Option(help="team sizes, e.g. 5,9,12,50 (default: the run's)")] = None,
+    policy: Annotated[str, typer.Option(help="trained, or a registered expert (swarmgnn list)")] = "trained",
+    baselines: Annotated[bool, typer.Option(help="also run random, idle and goal_seeking for comparison")] = True,
+    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint file (default RUN/checkpoints/last.pt)")] = None,
+    seed: Annotated[int, typer.Option(help="evaluation seed")] = 10_000,
+    name: Annotated[str | None, typer.Option(help="file name under RUN/eval/ (default from the policy)")] = None,
+) -> None:
+    """Mean and 95% CI of team return and task metrics per team size; JSON + table."""
+    from swarmgnn.experiment.evaluate import TRAINED, evaluate
+    from swarmgnn.experiment.train import load_run_config
+    from swarmgnn.experts import EXPERTS
+
+    try:
+        if episodes < 1:
+            raise ConfigError("--episodes", f"must be >= 1, got {episodes}")
+        cfg = load_run_config(run)
+        sizes = _int_list(agents, "--agents") if agents else [cfg.task.n_agents]
+        if policy != TRAINED and policy not in EXPERTS:
+            raise ConfigError("--policy", f"unknown {policy!r}; allowed: {TRAINED}, {', '.join(EXPERTS.names())}")
+        policies = [policy]
+        if baselines:
+            policies += [p for p in ("random", "idle", "goal_seeking") if p != policy]
+        results = evaluate(cfg, run, policies, sizes, episodes, seed=seed, checkpoint=checkpoint)
+    except SwarmgnnError as err:
+        _fail(err)
+    out_dir = run / "eval"
+    out_dir.mkdir(exist_ok=True)
+    label = name or (policy if not agents else f"{policy}_n{agents.replace(',', '-')}")
+    out_path = out_dir / f"{label}.json"
+    out_path.write_text(json.dumps(results, indent=2))
+    _print_eval(results)
+    console.print(f"written {out_path}")
+
+
+def _print_eval(results: dict) -> None:
+    table = Table(title=f"{results['task']}: {results['episodes']} episodes per team size (mean ± 95% CI)")
+    first = next(iter(results["sizes"].values()))
+    metric_names = [k for k in next(iter(first.values())) if k.startswith("metric/")]
+    for col in ["robots", "policy", "team return", "normalized", *[m[7:] for m in metric_names]]:
+        table.add_column(col, justify="right")
+    for n, per_policy in results["sizes"].items():
+        for name, stats in per_policy.items():
+            r = stats["team_return"]
+            norm = stats.get("normalized_return")
+            table.add_row(
+                n,
+                name,
+                f"{r['mean']:.1f} ± {r['ci95']:.1f}",
+                "-" if norm is None else f"{norm:.3f}",
+                *[f"{stats[m]['mean']:.2f} ± {stats[m]['ci95']:.2f}" for m in metric_names],
+            )
+    console.print(table)
+
+
+@app.command()
+def plot(
+    runs: Annotated[list[Path], typer.Argument(help="run folders; runs with the same config name are seeds of one curve")],
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="PNG path (default FIRST_RUN/plots/curves.png)")] = None,
+    metric: Annotated[list[str] | None, typer.Option(help="columns of metrics.csv to plot")] = None,
+) -> None:
+    """Training curves: mean and spread over seeds, PNG."""
+    from swarmgnn.experiment.plots import plot_runs
+
+    try:
+        path = plot_runs(runs, out, metric or ["episode_return"])
+    except SwarmgnnError as err:
+        _fail(err)
+    console.print(f"written {path}")
+
+
+@app.command()
+def render(
+    run: Annotated[Path, typer.Argument(help="run folder")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="GIF or MP4 path")] = Path("episode.gif"),
+    policy: Annotated[str, typer.Option(help="trained, or a registered expert")] = "trained",
+    agents: Annotated[int | None, typer.Option(help="team size (default: the run's)")] = None,
+    seed: Annotated[int, typer.Option()] = 0,
+    fps: Annotated[int, typer.Option()] = 10,
+) -> None:
+    """Render one episode headless: robots, goal, obstacle, communication edges."""
+    from swarmgnn.experiment.render import render_episode
+    from swarmgnn.experiment.train import load_run_config
+
+    try:
+        cfg = load_run_config(run)
+        if agents is not None and agents < 1:
+            raise ConfigError("--agents", f"must be >= 1, got {agents}")
+        path = render_episode(cfg, run, out, policy, agents or cfg.task.n_agents, seed, fps)
+    except SwarmgnnError as err:
+        _fail(err)
+    console.print(f"written {path}")
+
+
+bench_app = typer.Typer(help="speed benchmarks, as ratios against reference runs in the same process")
+app.add_typer(bench_app, name="bench")
+
+
+@bench_app.command("dqn")
+def bench_dqn(
+    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results")] = Path("docs/results/bench_dqn.json"),
+    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 5.0,
+    time_to_target: Annotated[bool, typer.Option(help="also race both to normalized return 0.8 on T1")] = False,
+    cap_minutes: Annotated[float, typer.Option(help="cap of the time-to-target race, per side")] = 30.0,
+) -> None:
+    """swarmgnn's batched DQN vs a thesis-style reference loop: collection, updates, graphs."""
+    from swarmgnn.experiment.bench_dqn import run_bench
+
+    results = run_bench(seconds=seconds, time_to_target=time_to_target, cap_minutes=cap_minutes)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    console.print_json(json.dumps(results))
+    console.print(f"written {out}")
+
+
+@app.command("list")
+def list_cmd() -> None:
+    """Registered tasks, models, learners and experts."""
+    from swarmgnn.algos import LEARNERS
+    from swarmgnn.envs import TASKS
+    from swarmgnn.experts import EXPERTS
+    from swarmgnn.models import MODELS
+
+    for title, registry in (("tasks", TASKS), ("models", MODELS), ("learners", LEARNERS), ("experts", EXPERTS)):
+        console.print(f"[bold]{title}[/bold]")
+        for name, description in registry.describe():
+            console.print(f"  {name:<20} {description}")
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

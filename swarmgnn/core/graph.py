@@ -1,0 +1,46 @@
+"""`GraphBatch`: the B graphs of one batched step, flattened into one graph."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+
+@dataclass
+class GraphBatch:
+    """One graph made of the graphs of B environments.
+
+    Attributes:
+        x: node features `[V, F]`.
+        edge_index: `[2, E]` (source, target) node ids; messages flow source -> target.
+        edge_attr: edge features `[E, D]`.
+        pos: node positions `[V, 2]`.
+        batch: environment of each node `[V]`.
+        node_type: `[V]` int, 0 for robots, 1 for landmarks (obstacles, goals, ...).
+        agent_index: `[B, N]` node ids of the robots that act, in robot order.
+    """
+
+    x: Tensor
+    edge_index: Tensor
+    edge_attr: Tensor
+    pos: Tensor
+    batch: Tensor
+    node_type: Tensor
+    agent_index: Tensor
+
+    @property
+    def num_graphs(self) -> int:
+        return int(self.agent_index.shape[0])
+
+    @property
+    def num_nodes(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def num_edges(self) -> int:
+        return int(self.edge_index.shape[1])
+
+    def to(self, device: torch.device | str) -> GraphBatch:
+        return GraphBatch(**{k: v.to(device) for k, v in self.__dict__.items()})

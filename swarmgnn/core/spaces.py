@@ -1,0 +1,43 @@
+"""Action spaces of robot teams, and the 3x3 grid of discrete moves used by the swarm tasks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+
+@dataclass(frozen=True)
+class DiscreteActions:
+    """`n` discrete actions per robot; a batch of actions is an int64 tensor `[B, N]`."""
+
+    n: int
+
+    def sample(self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> Tensor:
+        return torch.randint(0, self.n, shape, device=device, generator=generator)
+
+
+# The 9 moves of a holonomic robot: 3 choices per axis. The flat index follows VMAS's
+# discrete encoding for discrete_action_nvec=[3, 3]: index = 3 * cx + cy, where per axis
+# the code c is 0 for no push, 1 for -u_range and 2 for +u_range.
+_CODE_OF_SIGN = torch.tensor([1, 0, 2])  # sign -1, 0, +1 -> code
+_SIGN_OF_CODE = torch.tensor([0.0, -1.0, 1.0])  # code -> sign
+
+
+def grid_action_from_signs(signs: Tensor) -> Tensor:
+    """Flat grid action from per-axis signs.
+
+    Args:
+        signs: `[..., 2]` with values in {-1, 0, 1}.
+    Returns:
+        `[...]` int64 actions in [0, 9).
+    """
+    codes = _CODE_OF_SIGN.to(signs.device)[(signs.long() + 1)]
+    return codes[..., 0] * 3 + codes[..., 1]
+
+
+def grid_signs_from_action(actions: Tensor) -> Tensor:
+    """Per-axis signs `[..., 2]` (floats in {-1, 0, 1}) of flat grid actions `[...]`."""
+    table = _SIGN_OF_CODE.to(actions.device)
+    return torch.stack([table[actions // 3], table[actions % 3]], dim=-1)

@@ -1,0 +1,143 @@
+"""`VmasTeamEnv`: a VMAS environment seen as a batched `TeamEnv` with graph observations."""
+
+from __future__ import annotations
+
+import torch
+import vmas
+from torch import Tensor
+
+from swarmgnn.core.env import Observation, StepResult
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.spaces import DiscreteActions
+from swarmgnn.envs.vmas.swarm import GoToPosition
+from swarmgnn.graphs.entity import EntityGraphBuilder
+
+
+class VmasTeamEnv:
+    """B VMAS environments of one swarm scenario, stepped together.
+
+    Observations are `{"agent_x" [B, N, F], "agent_pos" [B, N, 2]}` plus, where the
+    scenario has landmarks, `{"landmark_x" [B, L, Fl], "landmark_pos" [B, L, 2]}`;
+    `graph_builder` turns them into a `GraphBatch`. Episodes last `max_steps` steps and
+    are reset inside `step`.
+
+    Args:
+        scenario: a swarm scenario instance (fresh; VMAS builds its world).
+        num_envs: B. n_agents: N.
+        topology, comm_range, landmark_range, agent_id_feature: graph settings
+            (see `EntityGraphBuilder`).
+        scenario_kwargs: the scenario's own options (goal, rewards, ...).
+    """
+
+    def __init__(
+        self,
+        scenario: GoToPosition,
+        num_envs: int,
+        n_agents: int,
+        device: str | torch.device = "cpu",
+        seed: int = 0,
+        max_steps: int = 100,
+        topology: str = "full",
+        comm_range: float = 0.5,
+        landmark_range: float | None = None,
+        agent_id_feature: bool = False,
+        **scenario_kwargs: object,
+    ) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
+        if not isinstance(n_agents, int) or n_agents < 1:
+            raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
+        if not isinstance(max_steps, int) or max_steps < 1:
+            raise ConfigError("max_steps", f"must be an integer >= 1, got {max_steps!r}")
+        self.device = torch.device(device)
+        try:
+            self.env = vmas.make_env(
+                scenario=scenario,
+                num_envs=num_envs,
+                device=self.device,
+                continuous_actions=False,
+                seed=seed,
+                n_agents=n_agents,
+                **scenario_kwargs,
+            )
+        except ValueError as err:
+            raise ConfigError("task", str(err)) from None
+        self.scenario = scenario
+        self.num_envs = num_envs
+        self.n_agents = n_agents
+        self.max_steps = max_steps
+        self.action_space = DiscreteActions(9)
+        agent_dim = int(scenario.observation(self.env.agents[0]).shape[-1])
+        self.graph_builder = EntityGraphBuilder(
+            agent_dim=agent_dim,
+            landmark_dim=scenario.landmark_dim,
+            topology=topology,
+            comm_range=comm_range,
+            landmark_range=landmark_range,
+            agent_id_feature=agent_id_feature,
+        )
+        self.metric_names = tuple(scenario.step_metrics())
+        self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
+        self._return = torch.zeros(num_envs, device=self.device)
+        self._sums = {name: torch.zeros(num_envs, device=self.device) for name in self.metric_names}
+
+    def _observe(self, agent_obs: list[Tensor]) -> Observation:
+        obs = {"agent_x": torch.stack(agent_obs, dim=1), "agent_pos": self.scenario.positions()}
+        if self.scenario.landmark_dim:
+            obs["landmark_x"], obs["landmark_pos"] = self.scenario.landmark_features()
+        return obs
+
+    def reset(self, seed: int | None = None) -> Observation:
+        if seed is not None:
+            self.env.seed(seed)
+        agent_obs = self.env.reset()
+        self._steps.zero_()
+        self._return.zero_()
+        for value in self._sums.values():
+            value.zero_()
+        return self._observe(agent_obs)
+
+    def state(self) -> dict[str, Tensor]:
+        return self.scenario.team_state()
+
+    def step(self, actions: Tensor) -> StepResult:
+        """Step all B environments with `actions [B, N]` (int, in [0, 9))."""
+        agent_obs, rewards, _, _ = self.env.step(list(actions.unsqueeze(-1).unbind(dim=1)))
+        reward = torch.stack(rewards, dim=1)
+        team_reward = reward[:, 0] if self.scenario.shared_reward else reward.sum(dim=-1)
+        self._steps += 1
+        self._return += team_reward
+        metrics = self.scenario.step_metrics()
+        for name, (value, mode) in metrics.items():
+            if mode == "sum":
+                self._sums[name] += value
+
+        obs = self._observe(agent_obs)
+        terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        truncated = self._steps >= self.max_steps
+        done = terminated | truncated
+        info: dict[str, Tensor] = {"team_reward": team_reward}
+        final_obs = obs
+        if bool(done.any()):
+            info["episode_return"] = self._return.clone()
+            for name, (value, mode) in metrics.items():
+                info[f"metric/{name}"] = (self._sums[name] if mode == "sum" else value).clone()
+            final_obs = {k: v.clone() for k, v in obs.items()}
+            obs = self._reset_done(done)
+        return StepResult(obs, reward, terminated, truncated, final_obs, info)
+
+    def _reset_done(self, done: Tensor) -> Observation:
+        if bool(done.all()):
+            agent_obs = self.env.reset()
+        else:
+            # VMAS resets one environment per call; only finished ones are visited.
+            for index in done.nonzero().flatten().tolist():
+                self.env.reset_at(index)
+            agent_obs = self.env.get_from_scenario(
+                get_observations=True, get_rewards=False, get_infos=False, get_dones=False
+            )[0]
+        self._steps[done] = 0
+        self._return[done] = 0
+        for value in self._sums.values():
+            value[done] = 0
+        return self._observe(agent_obs)

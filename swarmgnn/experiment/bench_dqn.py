@@ -1,0 +1,216 @@
+"""`swarmgnn bench dqn`: swarmgnn's batched DQN against a reference loop written like the
+thesis code, both in this process, on T1 (go to position) with the same GAT network.
+
+The reference steps one VMAS environment, builds the edge list with a Python double loop
+every step, stores one PyG `Data` graph per step in a deque and merges sampled graphs with
+`Batch.from_data_list` for every update.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import random
+import time
+from collections import deque
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+from torch_geometric.data import Batch, Data
+
+from swarmgnn.algos.dqn import DQN, DQNConfig
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.envs import make_task
+from swarmgnn.experiment.stats import normalized
+from swarmgnn.models import build_model
+
+N_AGENTS = 5
+
+
+def _timed(fn: Any, seconds: float, min_iters: int = 3) -> tuple[int, float]:
+    """Calls `fn` until `seconds` have passed (at least `min_iters` times); (calls, elapsed)."""
+    fn()  # warm-up
+    count, start = 0, time.perf_counter()
+    while count < min_iters or time.perf_counter() - start < seconds:
+        fn()
+        count += 1
+    return count, time.perf_counter() - start
+
+
+class ThesisStyleReference:
+    """One environment, per-step Python edge lists and a deque of PyG graphs."""
+
+    def __init__(self, net: nn.Module, capacity: int = 6000, seed: int = 0) -> None:
+        self.env = make_task("go_to_position", num_envs=1, n_agents=N_AGENTS, seed=seed)
+        self.net = net
+        self.target = build_model("gat_q", self.env.graph_builder.node_dim, 3, 9, {})
+        self.target.load_state_dict(net.state_dict())
+        self.optimizer = torch.optim.RMSprop(net.parameters(), lr=1e-4)
+        self.memory: deque[tuple[Data, Data]] = deque(maxlen=capacity)
+        self.obs = self.env.reset(seed=seed)
+        self.epsilon = 0.1
+
+    def graph(self, obs: dict[str, torch.Tensor]) -> Data:
+        agent_x = obs["agent_x"][0]
+        pos = obs["agent_pos"][0]
+        n = agent_x.shape[0]
+        x = torch.cat([agent_x, torch.ones(n, 1), torch.zeros(n, 1)], dim=-1)
+        src, dst, attr = [], [], []
+        for i in range(n):
+            for j in range(n):
+                if i != j:
+                    rel = (pos[j] - pos[i]).tolist()
+                    src.append(j)
+                    dst.append(i)
+                    attr.append([rel[0], rel[1], (rel[0] ** 2 + rel[1] ** 2) ** 0.5])
+        return Data(x=x, edge_index=torch.tensor([src, dst], dtype=torch.long), edge_attr=torch.tensor(attr))
+
+    @staticmethod
+    def as_graph_batch(batch: Batch) -> GraphBatch:
+        b = batch.num_graphs
+        n = batch.num_nodes // b
+        return GraphBatch(
+            x=batch.x,
+            edge_index=batch.edge_index,
+            edge_attr=batch.edge_attr,
+            pos=torch.zeros(batch.num_nodes, 2),
+            batch=batch.batch,
+            node_type=torch.zeros(batch.num_nodes, dtype=torch.long),
+            agent_index=torch.arange(b * n).view(b, n),
+        )
+
+    def collect_step(self) -> None:
+        graph = self.graph(self.obs)
+        with torch.no_grad():
+            q = self.net(self.as_graph_batch(Batch.from_data_list([graph])))
+        actions = q.argmax(dim=-1)
+        if random.random() < self.epsilon:
+            actions = torch.randint(0, 9, actions.shape)
+        result = self.env.step(actions)
+        next_graph = self.graph(result.final_obs)
+        next_graph.reward = result.reward[0].clone()
+        next_graph.action = actions[0].clone()
+        self.memory.append((graph, next_graph))
+        self.obs = result.obs
+
+    def update(self, batch_size: int = 256) -> None:
+        sample = random.sample(self.memory, min(batch_size, len(self.memory)))
+        obs = Batch.from_data_list([s[0] for s in sample])
+        nxt = Batch.from_data_list([s[1] for s in sample])
+        q = self.net(self.as_graph_batch(obs)).gather(-1, nxt.action.view(len(sample), -1, 1)).squeeze(-1)
+        with torch.no_grad():
+            target = nxt.reward.view(len(sample), -1) + 0.99 * self.target(self.as_graph_batch(nxt)).max(-1).values
+        loss = F.smooth_l1_loss(q, target)
+        self.optimizer.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.net.parameters(), 10.0)
+        self.optimizer.step()
+
+
+def _swarmgnn_dqn(num_envs: int, seed: int = 0) -> DQN:
+    env = make_task("go_to_position", num_envs=num_envs, n_agents=N_AGENTS, seed=seed)
+    net = build_model("gat_q", env.graph_builder.node_dim, env.graph_builder.edge_dim, 9, {})
+    dqn = DQN(env, net, DQNConfig(buffer_size=100_000, learning_starts=10**9, eps_schedule="linear", eps_start=0.1, eps_end=0.1))
+    dqn.start(seed)
+    return dqn
+
+
+def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: float = 30.0) -> dict[str, Any]:
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    random.seed(0)
+    results: dict[str, Any] = {
+        "machine": {"cpu_count": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": 1},
+        "task": "go_to_position",
+        "n_agents": N_AGENTS,
+    }
+    ref = ThesisStyleReference(build_model("gat_q", 8, 3, 9, {}))
+    calls, elapsed = _timed(ref.collect_step, seconds)
+    ref_collect = calls * N_AGENTS / elapsed
+    collection = {"reference_robot_steps_per_s": ref_collect}
+    for b in (32, 256):
+        dqn = _swarmgnn_dqn(b)
+        calls, elapsed = _timed(lambda d=dqn: d.iterate(), seconds)
+        rate = calls * b * N_AGENTS / elapsed
+        collection[f"swarmgnn_B{b}_robot_steps_per_s"] = rate
+        collection[f"ratio_B{b}"] = rate / ref_collect
+    results["collection"] = collection
+
+    while len(ref.memory) < 1000:
+        ref.collect_step()
+    calls, elapsed = _timed(ref.update, seconds)
+    ref_updates = calls * 256 / elapsed
+    dqn = _swarmgnn_dqn(32)
+    while len(dqn.buffer) < 1000:
+        dqn.iterate()
+    calls, elapsed = _timed(dqn.update, seconds)
+    ours = calls * 256 / elapsed
+    results["updates"] = {
+        "batch_size": 256,
+        "reference_transitions_per_s": ref_updates,
+        "swarmgnn_transitions_per_s": ours,
+        "ratio": ours / ref_updates,
+    }
+
+    env = make_task("go_to_position", num_envs=256, n_agents=12, seed=0)
+    obs = env.reset(seed=0)
+    calls, elapsed = _timed(lambda: env.graph_builder(obs), seconds / 2, min_iters=100)
+    results["graph_build_B256_N12_ms"] = 1000 * elapsed / calls
+    if time_to_target:
+        results["time_to_target"] = _race(cap_minutes)
+    return results
+
+
+def _race(cap_minutes: float) -> dict[str, Any]:
+    """Wall-clock seconds until greedy T1 return reaches normalized 0.8 (checked every 20 s of training)."""
+    from swarmgnn.experiment.config import TaskSpec
+    from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episodes
+
+    spec = TaskSpec(name="go_to_position", n_agents=N_AGENTS, options={"shared_reward": False})
+
+    def score(net: nn.Module) -> float:
+        env = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1, shared_reward=False)
+        values = run_episodes(env, greedy_policy(net), seed=1)["episode_return"]
+        return normalized(sum(values) / len(values), zero, one)
+
+    base = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1, **spec.options)
+    zero = sum(run_episodes(base, expert_policy("idle", 0), seed=1)["episode_return"]) / 50
+    one = sum(run_episodes(base, expert_policy("goal_seeking", 0), seed=1)["episode_return"]) / 50
+    out: dict[str, Any] = {"cap_s": cap_minutes * 60}
+    for side in ("swarmgnn", "reference"):
+        torch.manual_seed(0)
+        if side == "swarmgnn":
+            from swarmgnn.experiment.config import load_config
+
+            cfg = load_config("configs/t1_go_to_position.yaml")
+            env = make_task("go_to_position", seed=0, **cfg.task.make_kwargs())
+            net = build_model("gat_q", env.graph_builder.node_dim, 3, 9, cfg.model.options)
+            learner = DQN(env, net, DQNConfig(**cfg.learner.options))
+            learner.start(0)
+
+            def train_chunk(learner: DQN = learner) -> None:
+                learner.iterate()
+        else:
+            net = build_model("gat_q", 8, 3, 9, {})
+            reference = ThesisStyleReference(net)
+            reference.env.scenario.shared_reward = False
+
+            def train_chunk(reference: ThesisStyleReference = reference) -> None:
+                reference.epsilon = max(0.05, reference.epsilon * 0.9999)
+                reference.collect_step()
+                if len(reference.memory) >= 256:
+                    reference.update()
+        start, reached, best = time.perf_counter(), None, float("-inf")
+        while time.perf_counter() - start < cap_minutes * 60:
+            chunk_end = time.perf_counter() + 20
+            while time.perf_counter() < chunk_end:
+                train_chunk()
+            value = score(net)
+            best = max(best, value)
+            if value >= 0.8:
+                reached = time.perf_counter() - start
+                break
+        out[side] = {"seconds_to_0.8": reached, "best_normalized": best}
+    return out

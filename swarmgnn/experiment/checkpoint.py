@@ -1,0 +1,61 @@
+"""Checkpoints: weights plus the metadata to rebuild the model; atomic writes, safe loads."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import torch
+
+import swarmgnn
+from swarmgnn.core.errors import RunError
+
+FORMAT = "swarmgnn-checkpoint/1"
+
+
+def versions() -> dict[str, str]:
+    import torch_geometric
+    import vmas
+
+    return {
+        "swarmgnn": swarmgnn.__version__,
+        "torch": str(torch.__version__),
+        "torch_geometric": str(torch_geometric.__version__),
+        "vmas": str(getattr(vmas, "__version__", "unknown")),
+        "python": platform.python_version(),
+    }
+
+
+def save_checkpoint(path: Path, meta: dict[str, Any], payload: dict[str, Any]) -> None:
+    """Write `{format, meta, payload}` to `path` atomically (temp file, then rename).
+
+    `meta` holds plain values only (names, sizes, options, versions); `payload` holds
+    tensors and state dicts. Both load with `torch.load(weights_only=True)`.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"format": FORMAT, "meta": meta, "payload": payload}, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise RunError(f"checkpoint: no such file {str(path)!r}")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # a corrupt or foreign file: say so in one line
+        raise RunError(f"checkpoint: {str(path)!r} is not a readable swarmgnn checkpoint ({type(err).__name__})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise RunError(f"checkpoint: {str(path)!r} is not a swarmgnn checkpoint (format {FORMAT})")
+    return data
+
+
+def check_compatible(meta: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
+    """Refuse a checkpoint whose model or task differs from what the run needs."""
+    for key in ("task", "model", "node_dim", "edge_dim", "n_actions", "model_options"):
+        if meta.get(key) != expected.get(key):
+            raise RunError(
+                f"checkpoint: {str(path)!r} has {key}={meta.get(key)!r} but this run needs {key}={expected.get(key)!r}"
+            )

@@ -1,0 +1,108 @@
+"""Evaluation: run a policy (trained, or a registered expert/baseline) for many episodes at
+once, per team size, and summarize return and task metrics with 95% CIs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from swarmgnn.core.env import Observation, TeamEnv
+from swarmgnn.core.errors import RunError
+from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
+from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint
+from swarmgnn.experiment.config import ExperimentConfig
+from swarmgnn.experiment.stats import mean_ci, normalized
+
+Policy = Callable[[Observation, TeamEnv], Tensor]
+TRAINED = "trained"
+
+
+def greedy_policy(net: nn.Module) -> Policy:
+    """Acts greedily on the Q-values (or logits) the network gives each robot."""
+
+    def act(obs: Observation, env: TeamEnv) -> Tensor:
+        return net(env.graph_builder(obs)).argmax(dim=-1)
+
+    return act
+
+
+def expert_policy(name: str, seed: int) -> Policy:
+    experts: dict[int, Any] = {}
+
+    def act(obs: Observation, env: TeamEnv) -> Tensor:
+        if id(env) not in experts:
+            experts[id(env)] = build_expert(name, env, seed=seed)
+        return experts[id(env)].act(env.state())
+
+    return act
+
+
+def load_trained_net(config: ExperimentConfig, run_dir: Path, env: TeamEnv, checkpoint: Path | None = None) -> nn.Module:
+    path = checkpoint or run_dir / "checkpoints" / "last.pt"
+    if not path.is_file():
+        raise RunError(f"checkpoint: {str(path)!r} does not exist (has the run been trained?)")
+    data = load_checkpoint(path)
+    check_compatible(data["meta"], model_meta(config, env), path)
+    net = build_policy_net(config, env)
+    net.load_state_dict(data["payload"]["learner"]["q_net"])
+    return net.eval()
+
+
+@torch.no_grad()
+def run_episodes(env: TeamEnv, policy: Policy, seed: int) -> dict[str, list[float]]:
+    """One episode in each of the env's B environments; per-episode return and metrics."""
+    obs = env.reset(seed=seed)
+    for _ in range(env.max_steps):
+        result = env.step(policy(obs, env))
+        obs = result.obs
+        if bool(result.done.all()):
+            return {k: v.float().tolist() for k, v in result.info.items() if k != "team_reward"}
+    raise RuntimeError("episodes did not end within max_steps")
+
+
+def evaluate(
+    config: ExperimentConfig,
+    run_dir: Path | None,
+    policies: list[str],
+    team_sizes: list[int],
+    episodes: int,
+    seed: int = 10_000,
+    checkpoint: Path | None = None,
+) -> dict[str, Any]:
+    """Evaluate each policy at each team size on `episodes` episodes with the same seeds.
+
+    Returns `{"sizes": {N: {policy: {"team_return": {mean, ci95, ...}, "metric/...": ...,
+    "normalized_return": ...}}}}`; the normalized return (idle = 0, goal-seeking = 1) is
+    given when both baselines are among the policies.
+    """
+    results: dict[str, Any] = {"task": config.task.name, "episodes": episodes, "seed": seed, "sizes": {}}
+    net: nn.Module | None = None
+    for n in team_sizes:
+        env = build_task(config.task, seed=seed, n_agents=n, num_envs=episodes)
+        per_policy: dict[str, Any] = {}
+        for name in policies:
+            if name == TRAINED:
+                if run_dir is None:
+                    raise RunError("--policy trained needs a run folder")
+                net = net or load_trained_net(config, run_dir, env, checkpoint)
+                policy = greedy_policy(net)
+            else:
+                policy = expert_policy(name, seed)
+            values = run_episodes(env, policy, seed)
+            per_policy[name] = {
+                ("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()
+            }
+            per_policy[name]["_returns"] = values["episode_return"]
+        if "idle" in per_policy and "goal_seeking" in per_policy:
+            zero = per_policy["idle"]["team_return"]["mean"]
+            one = per_policy["goal_seeking"]["team_return"]["mean"]
+            for stats in per_policy.values():
+                stats["normalized_return"] = normalized(stats["team_return"]["mean"], zero, one)
+        for stats in per_policy.values():
+            stats.pop("_returns")
+        results["sizes"][str(n)] = per_policy
+    return results

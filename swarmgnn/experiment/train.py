@@ -1,0 +1,133 @@
+"""The training loop of a run: build everything, iterate the learner, log, checkpoint, resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+from swarmgnn.core.errors import RunError
+from swarmgnn.core.seeding import rng_state, seed_everything, set_rng_state
+from swarmgnn.experiment.build import build_learner, build_policy_net, build_task, model_meta, resolve_device
+from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint, save_checkpoint, versions
+from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
+from swarmgnn.experiment.metrics import MetricsLogger
+
+CHECKPOINT = Path("checkpoints") / "last.pt"
+
+
+def load_run_config(run_dir: Path) -> ExperimentConfig:
+    path = run_dir / "config.yaml"
+    if not run_dir.is_dir():
+        raise RunError(f"run: no such run folder {str(run_dir)!r}")
+    if not path.is_file():
+        raise RunError(f"run: {str(run_dir)!r} has no config.yaml (not a swarmgnn run folder)")
+    return config_from_dict(yaml.safe_load(path.read_text()))
+
+
+def train(
+    config: ExperimentConfig,
+    run_dir: Path,
+    resume: bool = False,
+    show_progress: bool = True,
+) -> dict[str, Any]:
+    """Train `config` into `run_dir`; with `resume`, continue from its last checkpoint."""
+    device = resolve_device(config.device)
+    torch.set_num_threads(config.threads)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    seed_everything(config.seed)
+    env = build_task(config.task, seed=config.seed, device=device)
+    net = build_policy_net(config, env)
+    learner = build_learner(config, env, net)
+    meta = {**model_meta(config, env), "config": config.to_dict(), "versions": versions()}
+
+    episodes, start_wall = 0, 0.0
+    if resume:
+        path = run_dir / CHECKPOINT
+        data = load_checkpoint(path)
+        check_compatible(data["meta"], meta, path)
+        learner.load_state_dict(data["payload"]["learner"])
+        set_rng_state(data["payload"]["rng"])
+        episodes = int(data["meta"]["progress"]["episodes"])
+        start_wall = float(data["meta"]["progress"]["wall_time"])
+    # A resumed run starts fresh episodes, seeded by how far it got.
+    learner.start(config.seed + learner.transitions)
+
+    columns = ["transitions", "episodes", "updates", "episode_return", "loss", "epsilon", "env_steps_per_s", "wall_time"]
+    columns += [f"metric/{m}" for m in env.metric_names]
+    logger = MetricsLogger(run_dir, columns, keep_until=learner.transitions if resume else None)
+
+    def checkpoint() -> None:
+        progress = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
+        payload = {"learner": learner.state_dict(), "rng": rng_state()}
+        save_checkpoint(run_dir / CHECKPOINT, {**meta, "progress": progress}, payload)
+
+    t0 = time.perf_counter()
+
+    def wall() -> float:
+        return start_wall + time.perf_counter() - t0
+
+    total = config.train.total_transitions
+    pending: dict[str, list[float]] = {}
+    losses: list[float] = []
+    last_log, last_ckpt = learner.transitions, learner.transitions
+    log_t, log_n = time.perf_counter(), learner.transitions
+    last_eps = float("nan")
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("return {task.fields[ret]}"),
+        TimeRemainingColumn(),
+        disable=not show_progress,
+    ) as bar:
+        task_id = bar.add_task(config.name, total=total, completed=learner.transitions, ret="-")
+        while learner.transitions < total:
+            stats = learner.iterate()
+            last_eps = float(stats.get("epsilon", float("nan")))
+            if "loss" in stats:
+                losses.append(float(stats["loss"]))
+            if "episodes" in stats:
+                finished = stats["episodes"]
+                episodes += int(finished["episode_return"].numel())
+                for key, value in finished.items():
+                    pending.setdefault(key, []).extend(value.float().tolist())
+            if learner.transitions - last_log >= config.train.log_every or learner.transitions >= total:
+                now = time.perf_counter()
+                row = {
+                    "transitions": learner.transitions,
+                    "episodes": episodes,
+                    "updates": getattr(learner, "updates", 0),
+                    "episode_return": _mean(pending.get("episode_return", [])),
+                    "loss": _mean(losses),
+                    "epsilon": last_eps,
+                    "env_steps_per_s": (learner.transitions - log_n) / max(now - log_t, 1e-9),
+                    "wall_time": wall(),
+                }
+                for m in env.metric_names:
+                    row[f"metric/{m}"] = _mean(pending.get(f"metric/{m}", []))
+                logger.log(row)
+                if not math.isnan(row["episode_return"]):
+                    bar.update(task_id, ret=f"{row['episode_return']:.1f}")
+                pending, losses = {}, []
+                last_log, log_t, log_n = learner.transitions, now, learner.transitions
+            if learner.transitions - last_ckpt >= config.train.checkpoint_every:
+                checkpoint()
+                last_ckpt = learner.transitions
+            bar.update(task_id, completed=learner.transitions)
+    checkpoint()
+    logger.close()
+    summary = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
+    (run_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _mean(values: list[float]) -> float:
+    return sum(values) / len(values) if values else float("nan")

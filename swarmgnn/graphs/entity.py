@@ -1,0 +1,115 @@
+"""Typed entity graphs: robot nodes plus landmark nodes (obstacles), built for B envs at once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from swarmgnn.core.env import Observation
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.graphs.pairs import full_pairs, radius_pairs
+
+TOPOLOGIES = ("full", "radius")
+EDGE_DIM = 3  # relative position (source - target) and distance
+
+
+@dataclass
+class EntityGraphBuilder:
+    """Builds a `GraphBatch` from an observation with robots and (optionally) landmarks.
+
+    The observation holds `agent_x [B, N, Fa]`, `agent_pos [B, N, 2]` and, where the task
+    has landmarks, `landmark_x [B, L, Fl]`, `landmark_pos [B, L, 2]`.
+
+    Node features are `[agent features | landmark features | is_robot, is_landmark]`
+    (zeros in the block a node does not have), plus the robot's index when
+    `agent_id_feature` is set. Edges: robot -> robot (all pairs for `full`, pairs within
+    `comm_range` for `radius`) and landmark -> robot (all, or within `landmark_range`).
+    Edge features: source position minus target position, and distance.
+
+    Args:
+        agent_dim: Fa. landmark_dim: Fl (0 when the task has no landmarks).
+        topology: "full" or "radius".
+        comm_range: robot-robot communication range for "radius".
+        landmark_range: sensing range of landmarks; None means every robot sees every landmark.
+        agent_id_feature: append the robot's index to its features (breaks permutation invariance).
+    """
+
+    agent_dim: int
+    landmark_dim: int = 0
+    topology: str = "full"
+    comm_range: float = 0.5
+    landmark_range: float | None = None
+    agent_id_feature: bool = False
+
+    def __post_init__(self) -> None:
+        if self.topology not in TOPOLOGIES:
+            raise ConfigError("task.topology", f"unknown topology {self.topology!r}; allowed: {', '.join(TOPOLOGIES)}")
+        if self.comm_range <= 0:
+            raise ConfigError("task.comm_range", f"must be > 0, got {self.comm_range}")
+
+    @property
+    def node_dim(self) -> int:
+        return self.agent_dim + self.landmark_dim + 2 + int(self.agent_id_feature)
+
+    @property
+    def edge_dim(self) -> int:
+        return EDGE_DIM
+
+    def __call__(self, obs: Observation) -> GraphBatch:
+        agent_x, agent_pos = obs["agent_x"], obs["agent_pos"]
+        b, n, _ = agent_x.shape
+        device = agent_x.device
+        landmark_x = obs.get("landmark_x", agent_x.new_zeros(b, 0, self.landmark_dim))
+        landmark_pos = obs.get("landmark_pos", agent_pos.new_zeros(b, 0, 2))
+        n_landmarks = landmark_x.shape[1]
+        nodes_per_env = n + n_landmarks
+
+        robot_block = [agent_x, agent_x.new_zeros(b, n, self.landmark_dim), agent_x.new_ones(b, n, 1), agent_x.new_zeros(b, n, 1)]
+        landmark_block = [
+            agent_x.new_zeros(b, n_landmarks, self.agent_dim),
+            landmark_x,
+            agent_x.new_zeros(b, n_landmarks, 1),
+            agent_x.new_ones(b, n_landmarks, 1),
+        ]
+        if self.agent_id_feature:
+            ids = torch.arange(n, device=device, dtype=agent_x.dtype).expand(b, n).unsqueeze(-1)
+            robot_block.append(ids)
+            landmark_block.append(agent_x.new_zeros(b, n_landmarks, 1))
+        x = torch.cat([torch.cat(robot_block, -1), torch.cat(landmark_block, -1)], dim=1)
+        pos = torch.cat([agent_pos, landmark_pos], dim=1)
+
+        if self.topology == "full":
+            env, src, dst = full_pairs(b, n, n, exclude_diagonal=True, device=device)
+        else:
+            env, src, dst = radius_pairs(agent_pos, agent_pos, self.comm_range, exclude_diagonal=True)
+        if n_landmarks:
+            if self.landmark_range is None:
+                l_env, l_src, l_dst = full_pairs(b, n_landmarks, n, exclude_diagonal=False, device=device)
+            else:
+                l_env, l_src, l_dst = radius_pairs(landmark_pos, agent_pos, self.landmark_range, exclude_diagonal=False)
+            env = torch.cat([env, l_env])
+            src = torch.cat([src, l_src + n])  # landmarks sit after the robots of their env
+            dst = torch.cat([dst, l_dst])
+
+        offset = env * nodes_per_env
+        edge_index = torch.stack([src + offset, dst + offset])
+        flat_pos = pos.reshape(b * nodes_per_env, 2)
+        rel = flat_pos[edge_index[0]] - flat_pos[edge_index[1]]
+        edge_attr = torch.cat([rel, rel.norm(dim=-1, keepdim=True)], dim=-1)
+
+        node_type = torch.cat(
+            [torch.zeros(n, dtype=torch.long, device=device), torch.ones(n_landmarks, dtype=torch.long, device=device)]
+        ).repeat(b)
+        agent_index = torch.arange(b, device=device).unsqueeze(1) * nodes_per_env + torch.arange(n, device=device)
+        return GraphBatch(
+            x=x.reshape(b * nodes_per_env, -1),
+            edge_index=edge_index,
+            edge_attr=edge_attr,
+            pos=flat_pos,
+            batch=torch.arange(b, device=device).repeat_interleave(nodes_per_env),
+            node_type=node_type,
+            agent_index=agent_index,
+        )

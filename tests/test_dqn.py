@@ -1,0 +1,88 @@
+"""DQN: it learns, it is reproducible, truncation bootstraps, counts are per environment."""
+
+import torch
+
+from swarmgnn.algos import DQN, DQNConfig
+from swarmgnn.algos.schedules import EpsilonSchedule
+from swarmgnn.envs import make_task
+from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episodes
+from swarmgnn.models import build_model
+
+FAST = dict(
+    buffer_size=20_000, optimizer="adam", lr=1e-3, tau=0.01, double_dqn=True, updates_per_step=2,
+    learning_starts=500, reward_scale=0.1, eps_schedule="linear", eps_start=1.0, eps_duration=6000, batch_size=128,
+)
+
+
+def _dqn(seed, n_agents=2, num_envs=32, **options):
+    torch.manual_seed(seed)
+    env = make_task("go_to_position", num_envs=num_envs, n_agents=n_agents, seed=seed, shared_reward=False)
+    net = build_model("gat_q", env.graph_builder.node_dim, env.graph_builder.edge_dim, 9, {"hidden": [32, 32]})
+    dqn = DQN(env, net, DQNConfig(**{**FAST, **options}))
+    dqn.start(seed)
+    return dqn
+
+
+def _greedy(net, n_agents=2):
+    """Mean greedy return and final goal distance on 64 fixed episodes."""
+    env = make_task("go_to_position", num_envs=64, n_agents=n_agents, seed=123, shared_reward=False)
+    values = run_episodes(env, greedy_policy(net), seed=123)
+    return sum(values["episode_return"]) / 64, sum(values["metric/final_goal_distance"]) / 64
+
+
+def test_short_dqn_run_on_t1_improves_its_return():
+    dqn = _dqn(0)
+    return_before, distance_before = _greedy(dqn.q_net)
+    while dqn.transitions < 16_000:
+        dqn.iterate()
+    return_after, distance_after = _greedy(dqn.q_net)
+    env = make_task("go_to_position", num_envs=64, n_agents=2, seed=123, shared_reward=False)
+    idle = sum(run_episodes(env, expert_policy("idle", 0), seed=123)["episode_return"]) / 64
+    assert distance_after < 0.5 * distance_before
+    assert return_after > max(return_before, idle) + 20
+
+
+def test_same_seed_same_run():
+    runs = []
+    for _ in range(2):
+        dqn = _dqn(3, learning_starts=64)
+        losses = [dqn.iterate().get("loss") for _ in range(12)]
+        runs.append((losses, [p.clone() for p in dqn.q_net.parameters()]))
+    assert runs[0][0] == runs[1][0]
+    assert all(torch.equal(a, b) for a, b in zip(runs[0][1], runs[1][1], strict=True))
+
+
+def test_truncation_bootstraps_and_termination_does_not():
+    dqn = _dqn(0, num_envs=4, learning_starts=1, gamma=0.5, double_dqn=False, batch_size=64, reward_scale=1.0)
+    obs = dqn.env.reset(seed=0)
+    terminated = torch.tensor([False, False, True, True])
+    dqn.buffer.add(obs, torch.zeros(4, 2, dtype=torch.long), torch.ones(4, 2), obs, terminated)
+    torch.manual_seed(7)
+    batch = dqn.buffer.sample(64)
+    with torch.no_grad():
+        next_q = dqn.q_values(batch.next_obs, dqn.target_net).max(dim=-1).values
+        q = dqn.q_values(batch.obs).gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)
+    alive = (~batch.terminated).float().unsqueeze(-1)
+    target = batch.rewards + 0.5 * alive * next_q
+    expected = torch.nn.functional.smooth_l1_loss(q, target).item()
+    torch.manual_seed(7)
+    assert abs(dqn.update() - expected) < 1e-5
+    assert bool(batch.terminated.any()) and bool((~batch.terminated).any())
+    cut = torch.nn.functional.smooth_l1_loss(q, batch.rewards).item()
+    assert abs(cut - expected) > 1e-4  # bootstrapping on the non-terminated ones changes the loss
+    # The env reports truncation (not termination) at the episode limit, with the final obs.
+    env = make_task("go_to_position", num_envs=2, n_agents=2, seed=0, max_steps=3)
+    env.reset(seed=0)
+    for _ in range(3):
+        result = env.step(torch.ones(2, 2, dtype=torch.long))
+    assert bool(result.truncated.all()) and not bool(result.terminated.any())
+    assert not torch.allclose(result.final_obs["agent_pos"], result.obs["agent_pos"])
+
+
+def test_counts_are_transitions_of_one_environment():
+    schedule = EpsilonSchedule("exponential", 0.99, 0.05, 0.9, 1, episode_length=100)
+    assert schedule(0) == 0.99 and abs(schedule(200) - 0.99 * 0.81) < 1e-9
+    dqn = _dqn(0, num_envs=8, buffer_size=40, target_update=16, learning_starts=10**6)
+    for _ in range(10):
+        dqn.iterate()
+    assert dqn.transitions == 80 and len(dqn.buffer) == 40 and dqn.target_syncs == 5

@@ -1,0 +1,67 @@
+"""The batched graph builder equals a per-environment brute-force reference."""
+
+import pytest
+import torch
+
+from swarmgnn.graphs import EntityGraphBuilder
+
+
+def _brute_force(obs, topology, comm_range, landmark_range):
+    """Edge set {(env, src, dst)} with a Python loop per environment and pair."""
+    edges = set()
+    agent_pos, landmark_pos = obs["agent_pos"], obs.get("landmark_pos")
+    b, n, _ = agent_pos.shape
+    n_l = 0 if landmark_pos is None else landmark_pos.shape[1]
+    for e in range(b):
+        for i in range(n):
+            for j in range(n):
+                if i != j and (topology == "full" or (agent_pos[e, i] - agent_pos[e, j]).norm() <= comm_range):
+                    edges.add((e, i, j))
+            for k in range(n_l):
+                if landmark_range is None or (landmark_pos[e, k] - agent_pos[e, i]).norm() <= landmark_range:
+                    edges.add((e, n + k, i))
+    return edges
+
+
+@pytest.mark.parametrize("topology", ["full", "radius"])
+@pytest.mark.parametrize("landmarks", [0, 2])
+def test_batched_graph_matches_brute_force(topology, landmarks):
+    g = torch.Generator().manual_seed(1)
+    b, n = 6, 7
+    obs = {"agent_x": torch.randn(b, n, 4, generator=g), "agent_pos": torch.rand(b, n, 2, generator=g)}
+    if landmarks:
+        obs["landmark_x"] = torch.randn(b, landmarks, 3, generator=g)
+        obs["landmark_pos"] = torch.rand(b, landmarks, 2, generator=g)
+    landmark_range = 0.6 if topology == "radius" else None
+    builder = EntityGraphBuilder(4, 3 if landmarks else 0, topology=topology, comm_range=0.5, landmark_range=landmark_range)
+    graph = builder(obs)
+    per_env = n + landmarks
+    got = {
+        (int(s) // per_env, int(s) % per_env, int(d) % per_env)
+        for s, d in graph.edge_index.t().tolist()
+        if int(s) // per_env == int(d) // per_env
+    }
+    assert len(got) == graph.num_edges  # no duplicates and no cross-environment edges
+    assert got == _brute_force(obs, topology, 0.5, landmark_range)
+    # Edge features: source minus target position, and distance.
+    pos = graph.pos
+    rel = pos[graph.edge_index[0]] - pos[graph.edge_index[1]]
+    assert torch.allclose(graph.edge_attr[:, :2], rel)
+    assert torch.allclose(graph.edge_attr[:, 2], rel.norm(dim=-1))
+    # Robots first in every environment, then landmarks; features in their blocks.
+    assert graph.agent_index.shape == (b, n)
+    assert torch.equal(graph.x[graph.agent_index.flatten(), :4], obs["agent_x"].reshape(-1, 4))
+    assert graph.x.shape == (b * per_env, builder.node_dim)
+    assert int((graph.node_type == 1).sum()) == b * landmarks
+
+
+def test_radius_boundary_is_inclusive_and_lonely_robot_has_no_edges():
+    obs = {"agent_x": torch.zeros(1, 3, 1), "agent_pos": torch.tensor([[[0.0, 0.0], [0.5, 0.0], [5.0, 5.0]]])}
+    graph = EntityGraphBuilder(1, topology="radius", comm_range=0.5)(obs)
+    assert sorted(map(tuple, graph.edge_index.t().tolist())) == [(0, 1), (1, 0)]
+
+
+def test_agent_id_feature_is_optional():
+    obs = {"agent_x": torch.zeros(2, 3, 1), "agent_pos": torch.rand(2, 3, 2)}
+    graph = EntityGraphBuilder(1, agent_id_feature=True)(obs)
+    assert graph.x[:, -1].tolist() == [0, 1, 2, 0, 1, 2]
