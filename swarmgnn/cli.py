@@ -14,7 +14,7 @@ from rich.table import Table
 from swarmgnn.core.errors import ConfigError, SwarmgnnError
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True)
-console = Console()
+console = Console(width=None if sys.stdout.isatty() else 160)
 
 
 def _fail(err: Exception) -> None:
@@ -36,7 +36,9 @@ def _int_list(text: str, field: str) -> list[int]:
 def train(
     config: Annotated[Path | None, typer.Option("--config", "-c", help="experiment YAML (see configs/)")] = None,
     overrides: Annotated[list[str] | None, typer.Argument(help="key.path=value overrides")] = None,
-    resume: Annotated[Path | None, typer.Option(help="continue the run in this folder from its last checkpoint")] = None,
+    resume: Annotated[
+        Path | None, typer.Option(help="continue the run in this folder from its last checkpoint")
+    ] = None,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="run folder (default runs/NAME-seedS)")] = None,
     device: Annotated[str | None, typer.Option(help="cpu or cuda")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
@@ -63,7 +65,9 @@ def train(
             cfg = load_config(config, extra)
             run_dir = out or Path("runs") / f"{cfg.name}-seed{cfg.seed}"
             if (run_dir / "checkpoints" / "last.pt").exists():
-                raise ConfigError("--out", f"{str(run_dir)!r} already holds a trained run; use --resume or another --out")
+                raise ConfigError(
+                    "--out", f"{str(run_dir)!r} already holds a trained run; use --resume or another --out"
+                )
         summary = run_training(cfg, run_dir, resume=resume is not None, show_progress=progress)
     except SwarmgnnError as err:
         _fail(err)
@@ -130,8 +134,12 @@ def _print_eval(results: dict) -> None:
 
 @app.command()
 def plot(
-    runs: Annotated[list[Path], typer.Argument(help="run folders; runs with the same config name are seeds of one curve")],
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="PNG path (default FIRST_RUN/plots/curves.png)")] = None,
+    runs: Annotated[
+        list[Path], typer.Argument(help="run folders; runs with the same config name are seeds of one curve")
+    ],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="PNG path (default FIRST_RUN/plots/curves.png)")
+    ] = None,
     metric: Annotated[list[str] | None, typer.Option(help="columns of metrics.csv to plot")] = None,
 ) -> None:
     """Training curves: mean and spread over seeds, PNG."""

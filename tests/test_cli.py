@@ -14,7 +14,13 @@ from swarmgnn.cli import app
 TINY = {
     "name": "tiny",
     "seed": 0,
-    "task": {"name": "obstacle_avoidance", "n_agents": 2, "num_envs": 8, "max_steps": 10, "options": {"shared_reward": False}},
+    "task": {
+        "name": "obstacle_avoidance",
+        "n_agents": 2,
+        "num_envs": 8,
+        "max_steps": 10,
+        "options": {"shared_reward": False},
+    },
     "model": {"name": "gat_q", "options": {"hidden": [8, 8], "head": [8]}},
     "learner": {"name": "dqn", "options": {"learning_starts": 16, "batch_size": 16, "buffer_size": 500}},
     "train": {"total_transitions": 320, "log_every": 80, "checkpoint_every": 160},
@@ -151,7 +157,9 @@ def test_checkpoint_from_another_model_or_task_is_refused(tmp_path, trained_run)
     assert invoke("train", "--config", path, "--out", tmp_path / "other", "--no-progress").exit_code == 0
     before = (trained_run / "checkpoints" / "last.pt").read_bytes()
     one_line_error(
-        invoke("eval", trained_run, "--checkpoint", tmp_path / "other" / "checkpoints" / "last.pt"), "checkpoint", "task"
+        invoke("eval", trained_run, "--checkpoint", tmp_path / "other" / "checkpoints" / "last.pt"),
+        "checkpoint",
+        "task",
     )
     garbage = tmp_path / "garbage.pt"
     garbage.write_bytes(b"not a checkpoint")

@@ -9,8 +9,18 @@ from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episo
 from swarmgnn.models import build_model
 
 FAST = dict(
-    buffer_size=20_000, optimizer="adam", lr=1e-3, tau=0.01, double_dqn=True, updates_per_step=2,
-    learning_starts=500, reward_scale=0.1, eps_schedule="linear", eps_start=1.0, eps_duration=6000, batch_size=128,
+    buffer_size=20_000,
+    optimizer="adam",
+    lr=1e-3,
+    tau=0.01,
+    double_dqn=True,
+    updates_per_step=2,
+    learning_starts=500,
+    reward_scale=0.1,
+    eps_schedule="linear",
+    eps_start=1.0,
+    eps_duration=6000,
+    batch_size=128,
 )
 
 

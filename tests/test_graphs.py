@@ -33,7 +33,9 @@ def test_batched_graph_matches_brute_force(topology, landmarks):
         obs["landmark_x"] = torch.randn(b, landmarks, 3, generator=g)
         obs["landmark_pos"] = torch.rand(b, landmarks, 2, generator=g)
     landmark_range = 0.6 if topology == "radius" else None
-    builder = EntityGraphBuilder(4, 3 if landmarks else 0, topology=topology, comm_range=0.5, landmark_range=landmark_range)
+    builder = EntityGraphBuilder(
+        4, 3 if landmarks else 0, topology=topology, comm_range=0.5, landmark_range=landmark_range
+    )
     graph = builder(obs)
     per_env = n + landmarks
     got = {

@@ -11,7 +11,9 @@ SCENARIOS = [GoToPosition, Flocking, ObstacleAvoidance]
 
 @pytest.mark.parametrize("scenario_class", SCENARIOS)
 def test_vmas_make_env_runs(scenario_class):
-    env = vmas.make_env(scenario=scenario_class(), num_envs=4, n_agents=3, continuous_actions=False, seed=0, max_steps=10)
+    env = vmas.make_env(
+        scenario=scenario_class(), num_envs=4, n_agents=3, continuous_actions=False, seed=0, max_steps=10
+    )
     obs = env.reset()
     assert len(obs) == 3 and obs[0].shape[0] == 4
     for _ in range(3):

@@ -39,7 +39,9 @@ class ReplayBuffer:
             for key, value in items.items()
         }
 
-    def add(self, obs: Observation, actions: Tensor, rewards: Tensor, next_obs: Observation, terminated: Tensor) -> None:
+    def add(
+        self, obs: Observation, actions: Tensor, rewards: Tensor, next_obs: Observation, terminated: Tensor
+    ) -> None:
         """Add B transitions (every tensor has leading dimension B)."""
         items = {f"obs/{k}": v for k, v in obs.items()}
         items.update({f"next_obs/{k}": v for k, v in next_obs.items()})

@@ -14,7 +14,9 @@ class DiscreteActions:
 
     n: int
 
-    def sample(self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> Tensor:
+    def sample(
+        self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None
+    ) -> Tensor:
         return torch.randint(0, self.n, shape, device=device, generator=generator)
 
 

@@ -112,7 +112,11 @@ class ThesisStyleReference:
 def _swarmgnn_dqn(num_envs: int, seed: int = 0) -> DQN:
     env = make_task("go_to_position", num_envs=num_envs, n_agents=N_AGENTS, seed=seed)
     net = build_model("gat_q", env.graph_builder.node_dim, env.graph_builder.edge_dim, 9, {})
-    dqn = DQN(env, net, DQNConfig(buffer_size=100_000, learning_starts=10**9, eps_schedule="linear", eps_start=0.1, eps_end=0.1))
+    dqn = DQN(
+        env,
+        net,
+        DQNConfig(buffer_size=100_000, learning_starts=10**9, eps_schedule="linear", eps_start=0.1, eps_end=0.1),
+    )
     dqn.start(seed)
     return dqn
 
@@ -122,7 +126,11 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
     torch.manual_seed(0)
     random.seed(0)
     results: dict[str, Any] = {
-        "machine": {"cpu_count": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": 1},
+        "machine": {
+            "cpu_count": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+            "torch_threads": 1,
+        },
         "task": "go_to_position",
         "n_agents": N_AGENTS,
     }
@@ -202,6 +210,7 @@ def _race(cap_minutes: float) -> dict[str, Any]:
                 reference.collect_step()
                 if len(reference.memory) >= 256:
                     reference.update()
+
         start, reached, best = time.perf_counter(), None, float("-inf")
         while time.perf_counter() - start < cap_minutes * 60:
             chunk_end = time.perf_counter() + 20

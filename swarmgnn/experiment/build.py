@@ -10,11 +10,11 @@ from torch import nn
 from swarmgnn.algos import LEARNERS
 from swarmgnn.core.env import TeamEnv
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.options import options_dict
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.config import ExperimentConfig, TaskSpec, learner_options
 from swarmgnn.experts import EXPERTS
 from swarmgnn.models import build_model, model_config
-from swarmgnn.core.options import options_dict
 
 
 def resolve_device(name: str) -> str:

@@ -46,7 +46,9 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # a corrupt or foreign file: say so in one line
-        raise RunError(f"checkpoint: {str(path)!r} is not a readable swarmgnn checkpoint ({type(err).__name__})") from None
+        raise RunError(
+            f"checkpoint: {str(path)!r} is not a readable swarmgnn checkpoint ({type(err).__name__})"
+        ) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise RunError(f"checkpoint: {str(path)!r} is not a swarmgnn checkpoint (format {FORMAT})")
     return data

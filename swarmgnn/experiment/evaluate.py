@@ -41,7 +41,9 @@ def expert_policy(name: str, seed: int) -> Policy:
     return act
 
 
-def load_trained_net(config: ExperimentConfig, run_dir: Path, env: TeamEnv, checkpoint: Path | None = None) -> nn.Module:
+def load_trained_net(
+    config: ExperimentConfig, run_dir: Path, env: TeamEnv, checkpoint: Path | None = None
+) -> nn.Module:
     path = checkpoint or run_dir / "checkpoints" / "last.pt"
     if not path.is_file():
         raise RunError(f"checkpoint: {str(path)!r} does not exist (has the run been trained?)")
@@ -93,9 +95,7 @@ def evaluate(
             else:
                 policy = expert_policy(name, seed)
             values = run_episodes(env, policy, seed)
-            per_policy[name] = {
-                ("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()
-            }
+            per_policy[name] = {("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()}
             per_policy[name]["_returns"] = values["episode_return"]
         if "idle" in per_policy and "goal_seeking" in per_policy:
             zero = per_policy["idle"]["team_return"]["mean"]

@@ -25,7 +25,9 @@ def _group_runs(runs: list[Path]) -> dict[str, list[Path]]:
     return groups
 
 
-def curve_over_seeds(runs: list[Path], column: str, points: int = 100) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def curve_over_seeds(
+    runs: list[Path], column: str, points: int = 100
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Curves of `column` against transitions, interpolated on a common grid.
 
     Returns `(x [P], mean [P], low [P], high [P])`: mean and min/max over the runs.

@@ -54,6 +54,12 @@ def render_episode(
 ) -> Path:
     if out.suffix not in FORMATS:
         raise ConfigError("--out", f"unknown video format {out.suffix!r}; allowed: {', '.join(FORMATS)}")
+    if out.suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            message = "MP4 needs imageio[ffmpeg] (pip install imageio-ffmpeg); .gif works as is"
+            raise ConfigError("--out", message) from None
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
         policy = greedy_policy(load_trained_net(config, run_dir, env))

@@ -60,7 +60,16 @@ def train(
     # A resumed run starts fresh episodes, seeded by how far it got.
     learner.start(config.seed + learner.transitions)
 
-    columns = ["transitions", "episodes", "updates", "episode_return", "loss", "epsilon", "env_steps_per_s", "wall_time"]
+    columns = [
+        "transitions",
+        "episodes",
+        "updates",
+        "episode_return",
+        "loss",
+        "epsilon",
+        "env_steps_per_s",
+        "wall_time",
+    ]
     columns += [f"metric/{m}" for m in env.metric_names]
     logger = MetricsLogger(run_dir, columns, keep_until=learner.transitions if resume else None)
 

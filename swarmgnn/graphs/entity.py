@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from torch import Tensor
 
 from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
@@ -67,7 +66,12 @@ class EntityGraphBuilder:
         n_landmarks = landmark_x.shape[1]
         nodes_per_env = n + n_landmarks
 
-        robot_block = [agent_x, agent_x.new_zeros(b, n, self.landmark_dim), agent_x.new_ones(b, n, 1), agent_x.new_zeros(b, n, 1)]
+        robot_block = [
+            agent_x,
+            agent_x.new_zeros(b, n, self.landmark_dim),
+            agent_x.new_ones(b, n, 1),
+            agent_x.new_zeros(b, n, 1),
+        ]
         landmark_block = [
             agent_x.new_zeros(b, n_landmarks, self.agent_dim),
             landmark_x,

@@ -18,7 +18,9 @@ def _all_pairs(n_src: int, n_dst: int, exclude_diagonal: bool, device: str) -> t
     return src, dst
 
 
-def full_pairs(batch: int, n_src: int, n_dst: int, exclude_diagonal: bool, device: torch.device) -> tuple[Tensor, Tensor, Tensor]:
+def full_pairs(
+    batch: int, n_src: int, n_dst: int, exclude_diagonal: bool, device: torch.device
+) -> tuple[Tensor, Tensor, Tensor]:
     """Every (source, target) pair in every environment.
 
     Returns:
@@ -31,7 +33,9 @@ def full_pairs(batch: int, n_src: int, n_dst: int, exclude_diagonal: bool, devic
     return env, src.repeat(batch), dst.repeat(batch)
 
 
-def radius_pairs(src_pos: Tensor, dst_pos: Tensor, radius: float, exclude_diagonal: bool) -> tuple[Tensor, Tensor, Tensor]:
+def radius_pairs(
+    src_pos: Tensor, dst_pos: Tensor, radius: float, exclude_diagonal: bool
+) -> tuple[Tensor, Tensor, Tensor]:
     """(source, target) pairs closer than `radius` (inclusive), per environment.
 
     Batched dense distances: O(B * N_src * N_dst), right for the small teams of the
