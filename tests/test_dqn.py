@@ -92,7 +92,7 @@ def test_truncation_bootstraps_and_termination_does_not():
 def test_counts_are_transitions_of_one_environment():
     schedule = EpsilonSchedule("exponential", 0.99, 0.05, 0.9, 1, episode_length=100)
     assert schedule(0) == 0.99 and abs(schedule(200) - 0.99 * 0.81) < 1e-9
-    dqn = _dqn(0, num_envs=8, buffer_size=40, target_update=16, learning_starts=10**6)
+    dqn = _dqn(0, num_envs=8, buffer_size=40, target_update=16, learning_starts=10**6, tau=None)
     for _ in range(10):
         dqn.iterate()
     assert dqn.transitions == 80 and len(dqn.buffer) == 40 and dqn.target_syncs == 5
