@@ -84,8 +84,13 @@ def eval_cmd(
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint file (default RUN/checkpoints/last.pt)")] = None,
     seed: Annotated[int, typer.Option(help="evaluation seed")] = 10_000,
     name: Annotated[str | None, typer.Option(help="file name under RUN/eval/ (default from the policy)")] = None,
+    task_set: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="evaluate on a changed task, e.g. --set task.options.start_jitter=0.1"),
+    ] = None,
 ) -> None:
     """Mean and 95% CI of team return and task metrics per team size; JSON + table."""
+    from swarmgnn.experiment.config import config_from_dict, merge, parse_overrides
     from swarmgnn.experiment.evaluate import TRAINED, evaluate
     from swarmgnn.experiment.train import load_run_config
     from swarmgnn.experts import EXPERTS
@@ -94,6 +99,11 @@ def eval_cmd(
         if episodes < 1:
             raise ConfigError("--episodes", f"must be >= 1, got {episodes}")
         cfg = load_run_config(run)
+        for item in task_set or []:
+            if not item.startswith("task."):
+                raise ConfigError("--set", f"changes task settings only (task.KEY=VALUE), got {item!r}")
+        if task_set:
+            cfg = config_from_dict(merge(cfg.to_dict(), parse_overrides(task_set)))
         sizes = _int_list(agents, "--agents") if agents else [cfg.task.n_agents]
         if policy != TRAINED and policy not in EXPERTS:
             raise ConfigError("--policy", f"unknown {policy!r}; allowed: {TRAINED}, {', '.join(EXPERTS.names())}")

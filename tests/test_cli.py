@@ -101,6 +101,11 @@ def test_eval_plot_render(trained_run, tmp_path):
     assert "metric/obstacle_collisions" in stats["trained"]
     result = invoke("eval", trained_run, "--episodes", 4, "--policy", "goal_seeking", "--no-baselines")
     assert result.exit_code == 0, result.output
+    result = invoke("eval", trained_run, "--episodes", 4, "--set", "task.options.start_jitter=0.0", "--name", "fixed")
+    assert result.exit_code == 0, result.output
+    fixed = json.loads((trained_run / "eval" / "fixed.json").read_text())
+    assert fixed["task_spec"]["options"]["start_jitter"] == 0.0
+    one_line_error(invoke("eval", trained_run, "--set", "learner.options.lr=1"), "--set")
 
     result = invoke("plot", trained_run, "-o", tmp_path / "curves.png")
     assert result.exit_code == 0 and (tmp_path / "curves.png").stat().st_size > 1000

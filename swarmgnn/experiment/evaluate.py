@@ -12,6 +12,7 @@ from torch import Tensor, nn
 
 from swarmgnn.core.env import Observation, TeamEnv
 from swarmgnn.core.errors import RunError
+from swarmgnn.core.options import options_dict
 from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint
 from swarmgnn.experiment.config import ExperimentConfig
@@ -81,7 +82,13 @@ def evaluate(
     "normalized_return": ...}}}}`; the normalized return (idle = 0, goal-seeking = 1) is
     given when both baselines are among the policies.
     """
-    results: dict[str, Any] = {"task": config.task.name, "episodes": episodes, "seed": seed, "sizes": {}}
+    results: dict[str, Any] = {
+        "task": config.task.name,
+        "task_spec": options_dict(config.task),
+        "episodes": episodes,
+        "seed": seed,
+        "sizes": {},
+    }
     net: nn.Module | None = None
     for n in team_sizes:
         env = build_task(config.task, seed=seed, n_agents=n, num_envs=episodes)
