@@ -96,3 +96,18 @@ def test_counts_are_transitions_of_one_environment():
     for _ in range(10):
         dqn.iterate()
     assert dqn.transitions == 80 and len(dqn.buffer) == 40 and dqn.target_syncs == 5
+
+
+def test_expert_exploration_takes_the_experts_actions():
+    from swarmgnn.experts import GoalSeekingExpert
+
+    torch.manual_seed(0)
+    env = make_task("obstacle_avoidance", num_envs=4, n_agents=3, seed=0)
+    net = build_model("gat_q", env.graph_builder.node_dim, env.graph_builder.edge_dim, 9, {"hidden": [8]})
+    expert = GoalSeekingExpert(env.action_space)
+    config = DQNConfig(exploration_expert="goal_seeking", expert_fraction=1.0)
+    dqn = DQN(env, net, config, expert=expert)
+    obs = env.reset(seed=0)
+    assert torch.equal(dqn.act(obs, epsilon=1.0), expert.act(env.state()))
+    greedy = net(env.graph_builder(obs)).argmax(dim=-1)
+    assert torch.equal(dqn.act(obs, epsilon=0.0), greedy)

@@ -16,7 +16,7 @@ from torch import Tensor, nn
 
 from swarmgnn.algos.replay import ReplayBuffer
 from swarmgnn.algos.schedules import EpsilonSchedule
-from swarmgnn.core.env import Observation, TeamEnv
+from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
 
 
@@ -42,6 +42,8 @@ class DQNConfig:
     updates_per_step: int = 1
     learning_starts: int = 1000
     reward_scale: float = 1.0
+    exploration_expert: str | None = None
+    expert_fraction: float = 0.5
 
     def validate(self) -> None:
         positive = ("buffer_size", "batch_size", "target_update", "learning_starts", "eps_duration")
@@ -56,6 +58,8 @@ class DQNConfig:
             raise ConfigError("learner.lr", f"must be > 0, got {self.lr}")
         if self.tau is not None and not 0 < self.tau <= 1:
             raise ConfigError("learner.tau", f"must be in (0, 1] or null, got {self.tau}")
+        if not 0 <= self.expert_fraction <= 1:
+            raise ConfigError("learner.expert_fraction", f"must be in [0, 1], got {self.expert_fraction}")
         if self.optimizer not in OPTIMIZERS:
             raise ConfigError("learner.optimizer", f"unknown {self.optimizer!r}; allowed: {', '.join(OPTIMIZERS)}")
 
@@ -70,14 +74,23 @@ class DQN:
     `updates_per_step` gradient updates. Truncated episodes bootstrap from the final
     observation the env reports; only `terminated` cuts the bootstrap.
 
+    Exploration: with probability epsilon a robot takes a random action; when an
+    `expert` is given (`exploration_expert` in the config), that exploratory action is the
+    expert's with probability `expert_fraction`, so that exploration reaches states (a far
+    goal) that a random walk does not.
+
     Args:
         env: the batched task (gives observations, rewards and its graph builder).
         q_net: maps a `GraphBatch` to Q-values `[B, N, n_actions]`.
+        expert: optional object with `act(state) -> [B, N]`, used only for exploration.
     """
 
-    def __init__(self, env: TeamEnv, q_net: nn.Module, config: DQNConfig) -> None:
+    def __init__(self, env: TeamEnv, q_net: nn.Module, config: DQNConfig, expert: Expert | None = None) -> None:
         config.validate()
+        if config.exploration_expert is not None and expert is None:
+            raise ConfigError("learner.exploration_expert", "is set but no expert object was given to DQN")
         self.env = env
+        self.expert = expert
         self.config = config
         self.q_net = q_net
         self.target_net = copy.deepcopy(q_net).requires_grad_(False)
@@ -102,8 +115,11 @@ class DQN:
     def act(self, obs: Observation, epsilon: float) -> Tensor:
         greedy = self.q_values(obs).argmax(dim=-1)
         explore = torch.rand(greedy.shape, device=greedy.device) < epsilon
-        random_actions = self.env.action_space.sample(tuple(greedy.shape), device=greedy.device)
-        return torch.where(explore, random_actions, greedy)
+        exploratory = self.env.action_space.sample(tuple(greedy.shape), device=greedy.device)
+        if self.expert is not None:
+            use_expert = torch.rand(greedy.shape, device=greedy.device) < self.config.expert_fraction
+            exploratory = torch.where(use_expert, self.expert.act(self.env.state()), exploratory)
+        return torch.where(explore, exploratory, greedy)
 
     def iterate(self) -> dict[str, object]:
         """One batched env step and its updates. Returns scalars and, at episode ends,

@@ -171,55 +171,64 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
     return results
 
 
-def _race(cap_minutes: float) -> dict[str, Any]:
-    """Wall-clock seconds until greedy T1 return reaches normalized 0.8 (checked every 20 s of training)."""
-    from swarmgnn.experiment.config import TaskSpec
+def _race(cap_minutes: float, check_every_s: float = 20.0) -> dict[str, Any]:
+    """Training wall-clock seconds until the greedy T1 return reaches normalized 0.8.
+
+    swarmgnn trains with `configs/t1_go_to_position.yaml`; the reference with the thesis's
+    settings (one environment, team reward, buffer 6000, RMSprop 1e-4, epsilon x0.9 per
+    episode, hard target update every 1000 transitions, one update per step). Every
+    `check_every_s` seconds of training both are scored on the same 50 episodes; scoring
+    time is not counted.
+    """
+    from swarmgnn.experiment.config import load_config
     from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episodes
 
-    spec = TaskSpec(name="go_to_position", n_agents=N_AGENTS, options={"shared_reward": False})
+    def mean_return(policy: Any) -> float:
+        env = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1)
+        values = run_episodes(env, policy, seed=1)["episode_return"]
+        return sum(values) / len(values)
 
-    def score(net: nn.Module) -> float:
-        env = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1, shared_reward=False)
-        values = run_episodes(env, greedy_policy(net), seed=1)["episode_return"]
-        return normalized(sum(values) / len(values), zero, one)
-
-    base = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1, **spec.options)
-    zero = sum(run_episodes(base, expert_policy("idle", 0), seed=1)["episode_return"]) / 50
-    one = sum(run_episodes(base, expert_policy("goal_seeking", 0), seed=1)["episode_return"]) / 50
-    out: dict[str, Any] = {"cap_s": cap_minutes * 60}
+    zero, one = mean_return(expert_policy("idle", 0)), mean_return(expert_policy("goal_seeking", 0))
+    out: dict[str, Any] = {"cap_s": cap_minutes * 60, "check_every_s": check_every_s, "score_episodes": 50}
     for side in ("swarmgnn", "reference"):
         torch.manual_seed(0)
+        random.seed(0)
         if side == "swarmgnn":
-            from swarmgnn.experiment.config import load_config
-
             cfg = load_config("configs/t1_go_to_position.yaml")
             env = make_task("go_to_position", seed=0, **cfg.task.make_kwargs())
             net = build_model("gat_q", env.graph_builder.node_dim, 3, 9, cfg.model.options)
             learner = DQN(env, net, DQNConfig(**cfg.learner.options))
             learner.start(0)
 
-            def train_chunk(learner: DQN = learner) -> None:
+            def train_step(learner: DQN = learner) -> None:
                 learner.iterate()
         else:
             net = build_model("gat_q", 8, 3, 9, {})
             reference = ThesisStyleReference(net)
-            reference.env.scenario.shared_reward = False
+            counter = {"t": 0}
 
-            def train_chunk(reference: ThesisStyleReference = reference) -> None:
-                reference.epsilon = max(0.05, reference.epsilon * 0.9999)
+            def train_step(reference: ThesisStyleReference = reference, counter: dict = counter) -> None:
+                reference.epsilon = max(0.05, 0.99 * 0.9 ** (counter["t"] / 100))
                 reference.collect_step()
+                counter["t"] += 1
                 if len(reference.memory) >= 256:
                     reference.update()
+                if counter["t"] % 1000 == 0:
+                    reference.target.load_state_dict(reference.net.state_dict())
 
-        start, reached, best = time.perf_counter(), None, float("-inf")
-        while time.perf_counter() - start < cap_minutes * 60:
-            chunk_end = time.perf_counter() + 20
-            while time.perf_counter() < chunk_end:
-                train_chunk()
-            value = score(net)
+        trained_s, reached, best, curve = 0.0, None, float("-inf"), []
+        while trained_s < cap_minutes * 60:
+            chunk_start = time.perf_counter()
+            while time.perf_counter() - chunk_start < check_every_s:
+                train_step()
+            trained_s += time.perf_counter() - chunk_start
+            net.eval()
+            value = normalized(mean_return(greedy_policy(net)), zero, one)
+            net.train()
+            curve.append([round(trained_s, 1), round(value, 4)])
             best = max(best, value)
             if value >= 0.8:
-                reached = time.perf_counter() - start
+                reached = trained_s
                 break
-        out[side] = {"seconds_to_0.8": reached, "best_normalized": best}
+        out[side] = {"seconds_to_0.8": reached, "best_normalized": best, "curve": curve}
     return out

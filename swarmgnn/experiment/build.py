@@ -48,7 +48,15 @@ def build_policy_net(config: ExperimentConfig, env: TeamEnv) -> nn.Module:
 
 def build_learner(config: ExperimentConfig, env: TeamEnv, net: nn.Module) -> Any:
     learner_class = LEARNERS.get(config.learner.name, field="learner.name")
-    return learner_class(env, net, learner_options(config))
+    options = learner_options(config)
+    expert_name = getattr(options, "exploration_expert", None)
+    if expert_name is None:
+        return learner_class(env, net, options)
+    if expert_name not in EXPERTS:
+        raise ConfigError(
+            "learner.options.exploration_expert", f"unknown {expert_name!r}; allowed: {', '.join(EXPERTS.names())}"
+        )
+    return learner_class(env, net, options, expert=build_expert(expert_name, env, seed=config.seed))
 
 
 def build_expert(name: str, env: TeamEnv, seed: int = 0) -> Any:
