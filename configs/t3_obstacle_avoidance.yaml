@@ -1,4 +1,7 @@
 # obstacle_avoidance with 5 robots: GAT Q-network + DQN over 32 environments.
+# From the fixed start, 2.0 from the goal behind the obstacle, uniform random exploration
+# never finds the goal bonus; half of the exploratory actions come from the goal-seeking
+# expert instead (exploration_expert), and training runs longer.
 # Rewards are per robot (shared_reward: false): each robot learns from its own terms;
 # the team return reported in evaluation is the sum over robots either way.
 name: t3_obstacle_avoidance
@@ -33,8 +36,10 @@ learner:
     eps_schedule: linear
     eps_start: 1.0
     eps_end: 0.05
-    eps_duration: 40000
+    eps_duration: 100000
+    exploration_expert: goal_seeking
+    expert_fraction: 0.5
 train:
-  total_transitions: 160000
+  total_transitions: 400000
   log_every: 3200
   checkpoint_every: 32000

@@ -27,6 +27,8 @@ GROUPS = {
     "T2 flocking": "t2",
     "T3 obstacle avoidance": "t3",
     "T3 randomized goal + obstacle": "t3rand",
+    "T3 without expert exploration (160k)": "t3noexpert",
+    "T3 randomized without expert exploration (160k)": "t3randnoexpert",
 }
 
 
@@ -85,7 +87,8 @@ def main() -> None:
                 f"| {fmt(s['metric/robot_collisions'])} | {obstacle} |"
             )
         columns = ["episode_return"] + (["metric/obstacle_collisions"] if prefix.startswith("t3") else [])
-        plot_runs(runs, OUT / f"curves_{prefix}.png", columns, title=title)
+        if "noexpert" not in prefix:
+            plot_runs(runs, OUT / f"curves_{prefix}.png", columns, title=title)
         if prefix.startswith("t3"):
             first, last = [], []
             for run in runs:
