@@ -220,8 +220,25 @@ def list_cmd() -> None:
             console.print(f"  {name:<20} {description}")
 
 
-def main() -> None:
-    app()
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `swarmgnn` script: usage errors too become one line and exit 2."""
+    try:
+        result = app(args=argv, prog_name="swarmgnn", standalone_mode=False)
+    except typer.Abort:
+        typer.echo("error: aborted", err=True)
+        return 130
+    except Exception as err:
+        # Click's usage errors (bad option values, unknown commands); typer bundles its own
+        # click, so they are recognized by their interface rather than their class.
+        if getattr(err, "exit_code", None) != 2 or not hasattr(err, "format_message"):
+            raise
+        ctx = getattr(err, "ctx", None)
+        hint = f"{ctx.command_path}: " if ctx is not None else ""
+        message = err.format_message()
+        if message:  # empty when the help was shown for a bare command
+            typer.echo(f"error: {hint}{message}", err=True)
+        return 2
+    return result if isinstance(result, int) else 0
 
 
 if __name__ == "__main__":

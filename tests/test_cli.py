@@ -171,3 +171,15 @@ def test_checkpoint_from_another_model_or_task_is_refused(tmp_path, trained_run)
     one_line_error(invoke("eval", trained_run, "--checkpoint", garbage), "checkpoint")
     assert (trained_run / "checkpoints" / "last.pt").read_bytes() == before  # nothing lost
     assert Path(trained_run / "metrics.csv").is_file()
+
+
+def test_usage_errors_of_the_script_are_one_line(capsys, trained_run):
+    from swarmgnn.cli import main
+
+    assert main(["eval", str(trained_run), "--episodes", "abc"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--episodes" in err and err.startswith("error:")
+    assert main(["evaluate"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "evaluate" in err
+    assert main(["list"]) == 0

@@ -43,12 +43,15 @@ def test_goal_bonus_while_within_goal_radius():
 
 
 def test_team_reward_is_the_sum_given_to_every_robot():
-    env = make_task("go_to_position", num_envs=1, n_agents=3, seed=0)
-    result = env.step(torch.zeros(1, 3, dtype=torch.long))
-    per_robot = env.scenario.team_reward  # recomputing would consume the potentials; check shape/equality instead
-    assert per_robot is not None
-    assert torch.allclose(result.reward[0], result.reward[0, :1].expand(3))
-    assert result.info["team_reward"][0] == pytest.approx(result.reward[0, 0].item())
+    shared = make_task("flocking", num_envs=4, n_agents=3, seed=5)
+    own = make_task("flocking", num_envs=4, n_agents=3, seed=5, shared_reward=False)
+    shared.reset(seed=5)
+    own.reset(seed=5)
+    actions = torch.randint(0, 9, (4, 3), generator=torch.Generator().manual_seed(0))
+    team, per_robot = shared.step(actions), own.step(actions)
+    assert torch.allclose(team.reward, per_robot.reward.sum(dim=-1, keepdim=True).expand(4, 3), atol=1e-5)
+    assert torch.allclose(team.info["team_reward"], per_robot.info["team_reward"], atol=1e-5)
+    assert not torch.allclose(per_robot.reward[:, 0], per_robot.reward[:, 1])
 
 
 def test_flocking_cohesion_and_collision_penalty():
