@@ -81,7 +81,7 @@ def test_resume_continues_from_the_checkpoint(trained_run):
 
 def test_resume_after_a_kill_drops_rows_past_the_checkpoint(trained_run):
     with (trained_run / "metrics.csv").open("a") as f:
-        f.write("400,99,0,1.0,0,0,0,0,0,0,0,0,0\n")  # logged, then killed before the next checkpoint
+        f.write("400,99,0,1.0,0,0,0,0,,0,0,0,0\n")  # logged, then killed before the next checkpoint
     result = invoke("train", "--resume", trained_run, "train.total_transitions=400", "--no-progress")
     assert result.exit_code == 0, result.output
     rows = list(csv.DictReader((trained_run / "metrics.csv").open()))
@@ -183,3 +183,17 @@ def test_usage_errors_of_the_script_are_one_line(capsys, trained_run):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "evaluate" in err
     assert main(["list"]) == 0
+
+
+def test_validation_keeps_the_best_checkpoint(tiny_config, tmp_path):
+    run = tmp_path / "validated"
+    args = ["train.validate_every=160", "train.validate_episodes=4", "--no-progress"]
+    result = invoke("train", "--config", tiny_config, "--out", run, *args)
+    assert result.exit_code == 0, result.output
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    scores = [float(r["validation_return"]) for r in rows if r["validation_return"] not in ("", "nan")]
+    assert len(scores) == 2
+    best = torch.load(run / "checkpoints" / "best.pt", weights_only=True)
+    assert best["meta"]["progress"]["best_validation"] == max(scores)
+    result = invoke("eval", run, "--episodes", 4, "--checkpoint", run / "checkpoints" / "best.pt")
+    assert result.exit_code == 0, result.output

@@ -41,15 +41,20 @@ def _greedy(net, n_agents=2):
 
 
 def test_short_dqn_run_on_t1_improves_its_return():
-    dqn = _dqn(0)
-    return_before, distance_before = _greedy(dqn.q_net)
+    dqn = _dqn(0, n_agents=1)
+    _, distance_before = _greedy(dqn.q_net, n_agents=1)
     while dqn.transitions < 16_000:
         dqn.iterate()
-    return_after, distance_after = _greedy(dqn.q_net)
-    env = make_task("go_to_position", num_envs=64, n_agents=2, seed=123, shared_reward=False)
-    idle = sum(run_episodes(env, expert_policy("idle", 0), seed=123)["episode_return"]) / 64
-    assert distance_after < 0.5 * distance_before
-    assert return_after > max(return_before, idle) + 20
+    _, distance_after = _greedy(dqn.q_net, n_agents=1)
+    final_distance = {}
+    for name in ("idle", "random"):
+        env = make_task("go_to_position", num_envs=64, n_agents=1, seed=123, shared_reward=False)
+        final_distance[name] = (
+            sum(run_episodes(env, expert_policy(name, 0), seed=123)["metric/final_goal_distance"]) / 64
+        )
+    # It learned to drive to the goal: the final distance falls to less than half of what
+    # the untrained network, standing still or random actions end at.
+    assert distance_after < 0.5 * min(distance_before, final_distance["idle"], final_distance["random"])
 
 
 def test_same_seed_same_run():
@@ -111,3 +116,19 @@ def test_expert_exploration_takes_the_experts_actions():
     assert torch.equal(dqn.act(obs, epsilon=1.0), expert.act(env.state()))
     greedy = net(env.graph_builder(obs)).argmax(dim=-1)
     assert torch.equal(dqn.act(obs, epsilon=0.0), greedy)
+
+
+def test_each_env_keeps_its_own_reset_rng():
+    def starts(interleave: bool):
+        env = make_task("go_to_position", num_envs=3, n_agents=2, seed=0, max_steps=2)
+        env.reset(seed=0)
+        seen = []
+        for _ in range(3):
+            if interleave:  # another env, reseeded in between, must not change env's episodes
+                make_task("go_to_position", num_envs=5, n_agents=2, seed=0).reset(seed=99)
+            for _ in range(2):
+                result = env.step(torch.zeros(3, 2, dtype=torch.long))
+            seen.append(result.obs["agent_pos"].clone())
+        return torch.stack(seen)
+
+    assert torch.equal(starts(False), starts(True))

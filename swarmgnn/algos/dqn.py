@@ -104,6 +104,11 @@ class DQN:
         self.target_syncs = 0
         self.obs: Observation | None = None
 
+    @property
+    def policy_net(self) -> nn.Module:
+        """The network that acts (greedily on its outputs) once training is done."""
+        return self.q_net
+
     def start(self, seed: int) -> None:
         self.obs = self.env.reset(seed=seed)
 

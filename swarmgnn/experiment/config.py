@@ -55,9 +55,18 @@ class ComponentSpec:
 
 @dataclass
 class TrainSpec:
+    """How long to train and how often to log, checkpoint and validate.
+
+    With `validate_every` > 0 the greedy policy is scored every that many transitions on
+    `validate_episodes` episodes with seeds of their own (not the evaluation seeds); the
+    best score so far is kept in `checkpoints/best.pt`.
+    """
+
     total_transitions: int = 300_000
     log_every: int = 3200
     checkpoint_every: int = 50_000
+    validate_every: int = 0
+    validate_episodes: int = 32
 
 
 @dataclass
@@ -147,6 +156,8 @@ def config_from_dict(raw: dict[str, Any]) -> ExperimentConfig:
         ("train.total_transitions", top.train.total_transitions, 1),
         ("train.log_every", top.train.log_every, 1),
         ("train.checkpoint_every", top.train.checkpoint_every, 1),
+        ("train.validate_every", top.train.validate_every, 0),
+        ("train.validate_episodes", top.train.validate_episodes, 1),
     ]
     for name, value, low in checks:
         if value < low:

@@ -20,6 +20,8 @@ from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
 from swarmgnn.experiment.metrics import MetricsLogger
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
+BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
+VALIDATION_SEED_OFFSET = 1_000_000  # validation episodes never share seeds with `swarmgnn eval`'s
 
 
 def load_run_config(run_dir: Path) -> ExperimentConfig:
@@ -48,7 +50,7 @@ def train(
     learner = build_learner(config, env, net)
     meta = {**model_meta(config, env), "config": config.to_dict(), "versions": versions()}
 
-    episodes, start_wall = 0, 0.0
+    episodes, start_wall, best_score = 0, 0.0, float("-inf")
     if resume:
         path = run_dir / CHECKPOINT
         data = load_checkpoint(path)
@@ -57,6 +59,7 @@ def train(
         set_rng_state(data["payload"]["rng"])
         episodes = int(data["meta"]["progress"]["episodes"])
         start_wall = float(data["meta"]["progress"]["wall_time"])
+        best_score = float(data["meta"]["progress"].get("best_validation", float("-inf")))
     # A resumed run starts fresh episodes, seeded by how far it got.
     learner.start(config.seed + learner.transitions)
 
@@ -70,13 +73,26 @@ def train(
         "env_steps_per_s",
         "wall_time",
     ]
-    columns += [f"metric/{m}" for m in env.metric_names]
+    columns += ["validation_return"] + [f"metric/{m}" for m in env.metric_names]
     logger = MetricsLogger(run_dir, columns, keep_until=learner.transitions if resume else None)
 
-    def checkpoint() -> None:
-        progress = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
+    def checkpoint(path: Path = CHECKPOINT) -> None:
+        progress = {
+            "transitions": learner.transitions,
+            "episodes": episodes,
+            "wall_time": wall(),
+            "best_validation": best_score,
+        }
         payload = {"learner": learner.state_dict(), "rng": rng_state()}
-        save_checkpoint(run_dir / CHECKPOINT, {**meta, "progress": progress}, payload)
+        save_checkpoint(run_dir / path, {**meta, "progress": progress}, payload)
+
+    validation_env = None
+    if config.train.validate_every:
+        validation_env = build_task(
+            config.task, seed=config.seed, device=device, num_envs=config.train.validate_episodes
+        )
+    last_validation = learner.transitions
+    validation = float("nan")  # the latest score, logged once with the next row
 
     t0 = time.perf_counter()
 
@@ -108,6 +124,12 @@ def train(
                 episodes += int(finished["episode_return"].numel())
                 for key, value in finished.items():
                     pending.setdefault(key, []).extend(value.float().tolist())
+            if validation_env is not None and learner.transitions - last_validation >= config.train.validate_every:
+                validation = _validate(learner.policy_net, validation_env, config.seed + VALIDATION_SEED_OFFSET)
+                last_validation = learner.transitions
+                if validation > best_score:
+                    best_score = validation
+                    checkpoint(BEST_CHECKPOINT)
             if learner.transitions - last_log >= config.train.log_every or learner.transitions >= total:
                 now = time.perf_counter()
                 row = {
@@ -119,13 +141,14 @@ def train(
                     "epsilon": last_eps,
                     "env_steps_per_s": (learner.transitions - log_n) / max(now - log_t, 1e-9),
                     "wall_time": wall(),
+                    "validation_return": validation,
                 }
                 for m in env.metric_names:
                     row[f"metric/{m}"] = _mean(pending.get(f"metric/{m}", []))
                 logger.log(row)
                 if not math.isnan(row["episode_return"]):
                     bar.update(task_id, ret=f"{row['episode_return']:.1f}")
-                pending, losses = {}, []
+                pending, losses, validation = {}, [], float("nan")
                 last_log, log_t, log_n = learner.transitions, now, learner.transitions
             if learner.transitions - last_ckpt >= config.train.checkpoint_every:
                 checkpoint()
@@ -136,6 +159,16 @@ def train(
     summary = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
     (run_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _validate(net: torch.nn.Module, env: Any, seed: int) -> float:
+    """Mean greedy team return of `net` on one episode in each of `env`'s environments."""
+    from swarmgnn.experiment.evaluate import greedy_policy, run_episodes
+
+    net.eval()
+    values = run_episodes(env, greedy_policy(net), seed=seed)["episode_return"]
+    net.train()
+    return sum(values) / len(values)
 
 
 def _mean(values: list[float]) -> float:

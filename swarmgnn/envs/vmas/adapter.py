@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import torch
 import vmas
 from torch import Tensor
+from vmas.simulator.environment import Environment
 
 from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.errors import ConfigError
@@ -50,16 +54,20 @@ class VmasTeamEnv:
         if not isinstance(max_steps, int) or max_steps < 1:
             raise ConfigError("max_steps", f"must be an integer >= 1, got {max_steps!r}")
         self.device = torch.device(device)
+        # VMAS draws resets from one RNG state shared by all its environments; each adapter
+        # keeps a state of its own so that, e.g., validation episodes do not reseed training.
+        self._rng_state = list(Environment.vmas_random_state)
         try:
-            self.env = vmas.make_env(
-                scenario=scenario,
-                num_envs=num_envs,
-                device=self.device,
-                continuous_actions=False,
-                seed=seed,
-                n_agents=n_agents,
-                **scenario_kwargs,
-            )
+            with self._own_rng():
+                self.env = vmas.make_env(
+                    scenario=scenario,
+                    num_envs=num_envs,
+                    device=self.device,
+                    continuous_actions=False,
+                    seed=seed,
+                    n_agents=n_agents,
+                    **scenario_kwargs,
+                )
         except ValueError as err:
             raise ConfigError("task", str(err)) from None
         self.scenario = scenario
@@ -81,6 +89,17 @@ class VmasTeamEnv:
         self._return = torch.zeros(num_envs, device=self.device)
         self._sums = {name: torch.zeros(num_envs, device=self.device) for name in self.metric_names}
 
+    @contextlib.contextmanager
+    def _own_rng(self) -> Iterator[None]:
+        shared = Environment.vmas_random_state
+        others = list(shared)
+        shared[:] = self._rng_state
+        try:
+            yield
+        finally:
+            self._rng_state = list(shared)
+            shared[:] = others
+
     def _observe(self, agent_obs: list[Tensor]) -> Observation:
         obs = {"agent_x": torch.stack(agent_obs, dim=1), "agent_pos": self.scenario.positions()}
         if self.scenario.landmark_dim:
@@ -88,9 +107,10 @@ class VmasTeamEnv:
         return obs
 
     def reset(self, seed: int | None = None) -> Observation:
-        if seed is not None:
-            self.env.seed(seed)
-        agent_obs = self.env.reset()
+        with self._own_rng():
+            if seed is not None:
+                self.env.seed(seed)
+            agent_obs = self.env.reset()
         self._steps.zero_()
         self._return.zero_()
         for value in self._sums.values():
@@ -127,15 +147,16 @@ class VmasTeamEnv:
         return StepResult(obs, reward, terminated, truncated, final_obs, info)
 
     def _reset_done(self, done: Tensor) -> Observation:
-        if bool(done.all()):
-            agent_obs = self.env.reset()
-        else:
-            # VMAS resets one environment per call; only finished ones are visited.
-            for index in done.nonzero().flatten().tolist():
-                self.env.reset_at(index)
-            agent_obs = self.env.get_from_scenario(
-                get_observations=True, get_rewards=False, get_infos=False, get_dones=False
-            )[0]
+        with self._own_rng():
+            if bool(done.all()):
+                agent_obs = self.env.reset()
+            else:
+                # VMAS resets one environment per call; only finished ones are visited.
+                for index in done.nonzero().flatten().tolist():
+                    self.env.reset_at(index)
+                agent_obs = self.env.get_from_scenario(
+                    get_observations=True, get_rewards=False, get_infos=False, get_dones=False
+                )[0]
         self._steps[done] = 0
         self._return[done] = 0
         for value in self._sums.values():
