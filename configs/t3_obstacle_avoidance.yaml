@@ -43,3 +43,5 @@ train:
   total_transitions: 400000
   log_every: 3200
   checkpoint_every: 32000
+  validate_every: 16000
+  validate_episodes: 32

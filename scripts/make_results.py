@@ -32,6 +32,12 @@ GROUPS = {
 }
 
 
+def checkpoint_of(run: Path) -> Path:
+    """The validated best checkpoint where training kept one, else the last."""
+    best = run / "checkpoints" / "best.pt"
+    return best if best.is_file() else run / "checkpoints" / "last.pt"
+
+
 def seeds_of(prefix: str) -> list[Path]:
     return sorted(p for p in RUNS.glob(f"{prefix}-seed*") if (p / "checkpoints" / "last.pt").is_file())
 
@@ -59,8 +65,8 @@ def main() -> None:
         per_seed = []
         for run in runs:
             cfg = load_run_config(run)
-            result = evaluate(cfg, run, POLICIES, [cfg.task.n_agents], EPISODES)
-            per_seed.append(result["sizes"][str(cfg.task.n_agents)])
+            result = evaluate(cfg, run, POLICIES, [cfg.task.n_agents], EPISODES, checkpoint=checkpoint_of(run))
+            per_seed.append({**result["sizes"][str(cfg.task.n_agents)], "checkpoint": str(checkpoint_of(run))})
         summary = {
             policy: {
                 "normalized_return": mean_ci([s[policy]["normalized_return"] for s in per_seed]),
@@ -108,7 +114,8 @@ def main() -> None:
         if not (run / "checkpoints" / "last.pt").is_file():
             continue
         cfg = load_run_config(run)
-        result = evaluate(cfg, run, POLICIES, sizes, EPISODES)
+        result = evaluate(cfg, run, POLICIES, sizes, EPISODES, checkpoint=checkpoint_of(run))
+        result["checkpoint"] = str(checkpoint_of(run))
         everything["team_sizes"][name] = result
         for n, stats in result["sizes"].items():
             cells = [f"{stats[p]['normalized_return']:.3f}" for p in ("trained", "goal_seeking", "idle", "random")]

@@ -15,7 +15,8 @@ def seed_everything(seed: int) -> None:
 
 
 def rng_state() -> dict[str, object]:
-    """Torch's CPU RNG state as a tensor, plus Python's and numpy's as plain values."""
+    """Torch's CPU RNG state (a tensor; loads with `weights_only=True`). swarmgnn draws its
+    own randomness from torch only; each VMAS env keeps its reset RNG inside its adapter."""
     return {"torch": torch.get_rng_state()}
 
 
