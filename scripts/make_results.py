@@ -47,7 +47,7 @@ def fmt(stats: dict) -> str:
 
 
 def main() -> None:
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)
     OUT.mkdir(parents=True, exist_ok=True)
     everything: dict = {"episodes": EPISODES, "tasks": {}, "team_sizes": {}}
     lines = [

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import torch
+from torch import Tensor
 
 from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
@@ -85,6 +87,29 @@ class EntityGraphBuilder:
         x = torch.cat([torch.cat(robot_block, -1), torch.cat(landmark_block, -1)], dim=1)
         pos = torch.cat([agent_pos, landmark_pos], dim=1)
 
+        if self.topology == "full" and (self.landmark_range is None or n_landmarks == 0):
+            edge_index, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device))
+        else:
+            edge_index = self._edges_by_distance(agent_pos, landmark_pos, nodes_per_env)
+            _, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device), with_full_edges=False)
+        flat_pos = pos.reshape(b * nodes_per_env, 2)
+        rel = flat_pos.index_select(0, edge_index[0]) - flat_pos.index_select(0, edge_index[1])
+        edge_attr = torch.cat([rel, torch.hypot(rel[:, 0], rel[:, 1]).unsqueeze(-1)], dim=-1)
+        return GraphBatch(
+            x=x.reshape(b * nodes_per_env, -1),
+            edge_index=edge_index,
+            edge_attr=edge_attr,
+            pos=flat_pos,
+            batch=batch,
+            node_type=node_type,
+            agent_index=agent_index,
+        )
+
+    def _edges_by_distance(self, agent_pos: Tensor, landmark_pos: Tensor, nodes_per_env: int) -> Tensor:
+        """`[2, E]` global edge ids for the radius topology and/or ranged landmarks."""
+        b, n, _ = agent_pos.shape
+        n_landmarks = landmark_pos.shape[1]
+        device = agent_pos.device
         if self.topology == "full":
             env, src, dst = full_pairs(b, n, n, exclude_diagonal=True, device=device)
         else:
@@ -97,23 +122,28 @@ class EntityGraphBuilder:
             env = torch.cat([env, l_env])
             src = torch.cat([src, l_src + n])  # landmarks sit after the robots of their env
             dst = torch.cat([dst, l_dst])
-
         offset = env * nodes_per_env
-        edge_index = torch.stack([src + offset, dst + offset])
-        flat_pos = pos.reshape(b * nodes_per_env, 2)
-        rel = flat_pos[edge_index[0]] - flat_pos[edge_index[1]]
-        edge_attr = torch.cat([rel, rel.norm(dim=-1, keepdim=True)], dim=-1)
+        return torch.stack([src + offset, dst + offset])
 
-        node_type = torch.cat(
-            [torch.zeros(n, dtype=torch.long, device=device), torch.ones(n_landmarks, dtype=torch.long, device=device)]
-        ).repeat(b)
-        agent_index = torch.arange(b, device=device).unsqueeze(1) * nodes_per_env + torch.arange(n, device=device)
-        return GraphBatch(
-            x=x.reshape(b * nodes_per_env, -1),
-            edge_index=edge_index,
-            edge_attr=edge_attr,
-            pos=flat_pos,
-            batch=torch.arange(b, device=device).repeat_interleave(nodes_per_env),
-            node_type=node_type,
-            agent_index=agent_index,
-        )
+
+@lru_cache(maxsize=32)
+def _fixed_layout(
+    b: int, n: int, n_landmarks: int, device: str, with_full_edges: bool = True
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """What depends only on the sizes: full-topology edges (robot <-> robot, landmark ->
+    robot), `batch [V]`, `node_type [V]`, `agent_index [B, N]`. Cached: the swarm tasks
+    build graphs of the same sizes every step."""
+    nodes_per_env = n + n_landmarks
+    edge_index = torch.empty(2, 0, dtype=torch.long, device=device)
+    if with_full_edges:
+        env, src, dst = full_pairs(b, n, n, exclude_diagonal=True, device=torch.device(device))
+        if n_landmarks:
+            l_env, l_src, l_dst = full_pairs(b, n_landmarks, n, exclude_diagonal=False, device=torch.device(device))
+            env, src, dst = torch.cat([env, l_env]), torch.cat([src, l_src + n]), torch.cat([dst, l_dst])
+        edge_index = torch.stack([src + env * nodes_per_env, dst + env * nodes_per_env])
+    batch = torch.arange(b, device=device).repeat_interleave(nodes_per_env)
+    node_type = torch.cat(
+        [torch.zeros(n, dtype=torch.long, device=device), torch.ones(n_landmarks, dtype=torch.long, device=device)]
+    ).repeat(b)
+    agent_index = torch.arange(b, device=device).unsqueeze(1) * nodes_per_env + torch.arange(n, device=device)
+    return edge_index, batch, node_type, agent_index
