@@ -1,7 +1,8 @@
 """Evaluates the runs behind docs/results and writes the tables, JSON and plots.
 
 Usage: .venv/bin/python scripts/make_results.py   (after scripts/run_results.sh)
-Each trained run is evaluated greedily on 100 episodes (eval seed 10000) next to the
+It writes swarm_dqn.json, the curves and swarm_dqn_tables.md, whose tables are pasted
+into docs/results/swarm_dqn.md. Each trained run is evaluated greedily on 100 episodes (eval seed 10000) next to the
 random, idle and goal-seeking baselines on the same episodes.
 """
 
