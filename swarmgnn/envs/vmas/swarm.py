@@ -69,15 +69,15 @@ class GoToPosition(BaseScenario):
 
         world = World(batch_dim, device, dt=self.dt, drag=self.drag)
         for i in range(self.n_agents):
-            world.add_agent(
-                Agent(
-                    name=f"agent_{i}",
-                    shape=Sphere(self.agent_radius),
-                    u_range=self.u_range,
-                    discrete_action_nvec=[3, 3],
-                    color=Color.BLUE,
-                )
+            agent = Agent(
+                name=f"agent_{i}",
+                shape=Sphere(self.agent_radius),
+                u_range=self.u_range,
+                discrete_action_nvec=[3, 3],
+                color=Color.BLUE,
             )
+            agent.team_index = i  # its column in the team's [B, N] tensors
+            world.add_agent(agent)
         self.goal_landmark = Landmark(name="goal", collide=False, shape=Sphere(self.goal_radius), color=Color.GREEN)
         world.add_landmark(self.goal_landmark)
         self.add_landmarks(world)
@@ -172,7 +172,7 @@ class GoToPosition(BaseScenario):
         return torch.zeros_like(terms["goal_distance"])
 
     def reward(self, agent: Agent) -> Tensor:
-        index = self.world.agents.index(agent)
+        index = agent.team_index
         if index == 0:
             per_robot = self.team_reward()
             if self.shared_reward:
