@@ -132,3 +132,50 @@ def test_each_env_keeps_its_own_reset_rng():
         return torch.stack(seen)
 
     assert torch.equal(starts(False), starts(True))
+
+
+def test_n_step_window_sums_rewards_and_stops_at_episode_ends():
+    from swarmgnn.algos.replay import NStepWindow
+
+    gamma = 0.5
+    window = NStepWindow(3, gamma)
+    b, n = 2, 1
+    frames = []
+    # env 0 runs on; env 1 is truncated after step 1 (its step 2 belongs to a new episode)
+    dones = [torch.tensor([False, False]), torch.tensor([False, True]), torch.tensor([False, False])]
+    for t in range(3):
+        obs = {"x": torch.full((b, 1), float(t))}
+        final = {"x": torch.full((b, 1), float(t) + 0.5)}
+        rewards = torch.full((b, n), float(t + 1))
+        frames.append(window.push(obs, torch.zeros(b, n, dtype=torch.long), rewards, final, dones[t] & False, dones[t]))
+    assert frames[0] is None and frames[1] is None
+    obs, _, returns, next_obs, terminated, steps = frames[2]
+    assert obs["x"].flatten().tolist() == [0.0, 0.0]
+    assert returns.flatten().tolist() == [1 + gamma * 2 + gamma**2 * 3, 1 + gamma * 2]
+    assert next_obs["x"].flatten().tolist() == [2.5, 1.5]  # env 1: the final obs where its episode ended
+    assert steps.tolist() == [3, 2] and not bool(terminated.any())
+    # a terminated end cuts the bootstrap
+    window = NStepWindow(2, gamma)
+    one = torch.ones(1, 1)
+    window.push({"x": one}, one.long(), one, {"x": one}, torch.tensor([True]), torch.tensor([True]))
+    *_, terminated, steps = window.push(
+        {"x": one}, one.long(), one, {"x": one}, torch.tensor([False]), torch.tensor([False])
+    )
+    assert bool(terminated.all()) and steps.tolist() == [1]
+
+
+def test_n_step_dqn_targets_use_gamma_to_the_steps():
+    dqn = _dqn(0, num_envs=4, learning_starts=1, gamma=0.5, double_dqn=False, batch_size=64, reward_scale=1.0, n_step=3)
+    dqn.start(0)
+    for _ in range(5):
+        dqn.iterate()
+    assert len(dqn.buffer) == 4 * 3  # the first n - 1 steps only fill the window
+    torch.manual_seed(3)
+    batch = dqn.buffer.sample(64)
+    assert bool((batch.steps == 3).all())
+    with torch.no_grad():
+        next_q = dqn.q_values(batch.next_obs, dqn.target_net).max(dim=-1).values
+        q = dqn.q_values(batch.obs).gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)
+    expected = torch.nn.functional.smooth_l1_loss(q, batch.rewards + 0.5**3 * next_q).item()
+    torch.manual_seed(3)
+    assert abs(dqn.update() - expected) < 1e-5

@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from swarmgnn.algos.replay import ReplayBuffer
+from swarmgnn.algos.replay import NStepWindow, ReplayBuffer
 from swarmgnn.algos.schedules import EpsilonSchedule
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
@@ -39,6 +39,7 @@ class DQNConfig:
     eps_decay: float = 0.9
     eps_duration: int = 50_000
     double_dqn: bool = False
+    n_step: int = 1
     updates_per_step: int = 1
     learning_starts: int = 1000
     reward_scale: float = 1.0
@@ -46,7 +47,7 @@ class DQNConfig:
     expert_fraction: float = 0.5
 
     def validate(self) -> None:
-        positive = ("buffer_size", "batch_size", "target_update", "learning_starts", "eps_duration")
+        positive = ("buffer_size", "batch_size", "target_update", "learning_starts", "eps_duration", "n_step")
         for name in positive:
             if getattr(self, name) < 1:
                 raise ConfigError(f"learner.{name}", f"must be >= 1, got {getattr(self, name)}")
@@ -72,7 +73,9 @@ class DQN:
 
     Call `iterate()` repeatedly: one batched env step (B transitions) then
     `updates_per_step` gradient updates. Truncated episodes bootstrap from the final
-    observation the env reports; only `terminated` cuts the bootstrap.
+    observation the env reports; only `terminated` cuts the bootstrap. With `n_step` > 1 the
+    targets are n-step returns (the reward sum over up to n steps, never past an episode's
+    end, then gamma^steps times the bootstrap), which carry a distant reward back faster.
 
     Exploration: with probability epsilon a robot takes a random action; when an
     `expert` is given (`exploration_expert` in the config), that exploratory action is the
@@ -96,6 +99,7 @@ class DQN:
         self.target_net = copy.deepcopy(q_net).requires_grad_(False)
         self.optimizer = OPTIMIZERS[config.optimizer](q_net.parameters(), lr=config.lr)
         self.buffer = ReplayBuffer(config.buffer_size, env.device)
+        self.window = NStepWindow(config.n_step, config.gamma)
         self.epsilon = EpsilonSchedule(
             config.eps_schedule, config.eps_start, config.eps_end, config.eps_decay, config.eps_duration, env.max_steps
         )
@@ -111,6 +115,7 @@ class DQN:
 
     def start(self, seed: int) -> None:
         self.obs = self.env.reset(seed=seed)
+        self.window.clear()
 
     def q_values(self, obs: Observation, net: nn.Module | None = None) -> Tensor:
         """`[B, N, n_actions]` Q-values of a batched observation."""
@@ -134,7 +139,11 @@ class DQN:
         epsilon = self.epsilon(self.transitions)
         actions = self.act(self.obs, epsilon)
         result = self.env.step(actions)
-        self.buffer.add(self.obs, actions, result.reward, result.final_obs, result.terminated)
+        transition = self.window.push(
+            self.obs, actions, result.reward, result.final_obs, result.terminated, result.done
+        )
+        if transition is not None:
+            self.buffer.add(*transition)
         self.obs = result.obs
         self.transitions += self.env.num_envs
 
@@ -161,7 +170,8 @@ class DQN:
             else:
                 next_q = next_q_target.max(dim=-1).values
             alive = (~batch.terminated).float().unsqueeze(-1)
-            target = cfg.reward_scale * batch.rewards + cfg.gamma * alive * next_q
+            discount = (cfg.gamma ** batch.steps.float()).unsqueeze(-1)
+            target = cfg.reward_scale * batch.rewards + discount * alive * next_q
         loss = F.smooth_l1_loss(q, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -14,13 +14,15 @@ from swarmgnn.core.env import Observation
 @dataclass
 class TransitionBatch:
     """M sampled transitions: `obs`/`next_obs` `{key: [M, ...]}`, `actions [M, N]`,
-    `rewards [M, N]`, `terminated [M]` (bool)."""
+    `rewards [M, N]` (discounted sums over `steps` env steps), `terminated [M]` (bool),
+    `steps [M]` (how many env steps lie between obs and next_obs: 1 for one-step returns)."""
 
     obs: Observation
     actions: Tensor
     rewards: Tensor
     next_obs: Observation
     terminated: Tensor
+    steps: Tensor
 
 
 class ReplayBuffer:
@@ -40,12 +42,20 @@ class ReplayBuffer:
         }
 
     def add(
-        self, obs: Observation, actions: Tensor, rewards: Tensor, next_obs: Observation, terminated: Tensor
+        self,
+        obs: Observation,
+        actions: Tensor,
+        rewards: Tensor,
+        next_obs: Observation,
+        terminated: Tensor,
+        steps: Tensor | None = None,
     ) -> None:
-        """Add B transitions (every tensor has leading dimension B)."""
+        """Add B transitions (every tensor has leading dimension B); `steps [B]` defaults to 1."""
+        if steps is None:
+            steps = torch.ones(actions.shape[0], dtype=torch.long, device=actions.device)
         items = {f"obs/{k}": v for k, v in obs.items()}
         items.update({f"next_obs/{k}": v for k, v in next_obs.items()})
-        items.update({"actions": actions, "rewards": rewards, "terminated": terminated})
+        items.update({"actions": actions, "rewards": rewards, "terminated": terminated, "steps": steps})
         if not self.storage:
             self._allocate(items)
         b = actions.shape[0]
@@ -64,6 +74,7 @@ class ReplayBuffer:
             rewards=picked["rewards"],
             next_obs={k[9:]: v for k, v in picked.items() if k.startswith("next_obs/")},
             terminated=picked["terminated"],
+            steps=picked["steps"],
         )
 
     def __len__(self) -> int:
@@ -74,5 +85,61 @@ class ReplayBuffer:
 
     def load_state_dict(self, state: dict[str, object]) -> None:
         self.storage = {k: v.to(self.device) for k, v in state["storage"].items()}  # type: ignore[union-attr]
+        if self.storage and "steps" not in self.storage:  # buffers saved before n-step returns existed
+            self.storage["steps"] = torch.ones(self.capacity, dtype=torch.long, device=self.device)
         self.position = int(state["position"])  # type: ignore[arg-type]
         self.size = int(state["size"])  # type: ignore[arg-type]
+
+
+class NStepWindow:
+    """Turns the last n batched env steps into n-step transitions for all B environments.
+
+    `push` one step at a time; once n steps are held, it returns the transition that starts
+    at the oldest: the discounted reward sum up to n steps or to the end of that
+    environment's episode, whichever comes first, the observation reached there (the
+    env's final observation at an episode end) and the number of steps taken. Steps of a
+    next episode never enter a transition of the previous one. With n = 1 this is the
+    plain one-step transition.
+    """
+
+    def __init__(self, n: int, gamma: float) -> None:
+        self.n = n
+        self.gamma = gamma
+        self.steps: list[tuple[Observation, Tensor, Tensor, Observation, Tensor, Tensor]] = []
+
+    def clear(self) -> None:
+        self.steps = []
+
+    def push(
+        self,
+        obs: Observation,
+        actions: Tensor,
+        rewards: Tensor,
+        final_obs: Observation,
+        terminated: Tensor,
+        done: Tensor,
+    ) -> tuple[Observation, Tensor, Tensor, Observation, Tensor, Tensor] | None:
+        """Add one step (`rewards [B, N]`, `terminated`/`done [B]`); returns
+        `(obs, actions, returns [B, N], next_obs, terminated [B], steps [B])` or None."""
+        self.steps.append((obs, actions, rewards, final_obs, terminated, done))
+        if len(self.steps) < self.n:
+            return None
+        first_obs, first_actions = self.steps[0][0], self.steps[0][1]
+        b = first_actions.shape[0]
+        device = first_actions.device
+        returns = torch.zeros_like(self.steps[0][2])
+        open_ = torch.ones(b, dtype=torch.bool, device=device)  # the episode is still running
+        next_obs = {k: v.clone() for k, v in self.steps[-1][3].items()}
+        ended_terminal = torch.zeros(b, dtype=torch.bool, device=device)
+        steps = torch.full((b,), self.n, dtype=torch.long, device=device)
+        for k, (_, _, reward, step_final_obs, step_terminated, step_done) in enumerate(self.steps):
+            returns += (self.gamma**k) * open_.unsqueeze(-1) * reward
+            ends_here = open_ & step_done
+            for key, value in next_obs.items():
+                mask = ends_here.view(-1, *([1] * (value.dim() - 1)))
+                next_obs[key] = torch.where(mask, step_final_obs[key], value)
+            ended_terminal |= ends_here & step_terminated
+            steps = torch.where(ends_here, torch.full_like(steps, k + 1), steps)
+            open_ &= ~step_done
+        self.steps.pop(0)
+        return first_obs, first_actions, returns, next_obs, ended_terminal, steps

@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.core.spaces import DiscreteActions
+from swarmgnn.core.spaces import ActionSpace
 
 Observation = dict[str, Tensor]
 """A batched observation: named tensors whose first dimension is the environment `[B, ...]`.
@@ -65,7 +65,7 @@ class TeamEnv(Protocol):
 
     num_envs: int
     n_agents: int
-    action_space: DiscreteActions
+    action_space: ActionSpace
     device: torch.device
     max_steps: int
     graph_builder: GraphBuilder
@@ -81,6 +81,7 @@ class TeamEnv(Protocol):
 
 
 class Expert(Protocol):
-    """A controller that sees the whole state: `act(state) -> actions [B, N]`."""
+    """A controller that sees the whole state: `act(state) -> actions` `[B, N]` (discrete) or
+    `[B, N, A]` (continuous, multi-discrete), in the env's action space."""
 
     def act(self, state: dict[str, Tensor]) -> Tensor: ...

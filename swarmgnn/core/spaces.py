@@ -20,6 +20,52 @@ class DiscreteActions:
         return torch.randint(0, self.n, shape, device=device, generator=generator)
 
 
+
+@dataclass(frozen=True)
+class ContinuousActions:
+    """`dim` real actions per robot in the box [low, high]; a batch is a float tensor `[B, N, dim]`."""
+
+    dim: int
+    low: float = -1.0
+    high: float = 1.0
+
+    def sample(
+        self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None
+    ) -> Tensor:
+        """Uniform actions `[*shape, dim]` in the box."""
+        u = torch.rand((*shape, self.dim), device=device, generator=generator)
+        return self.low + (self.high - self.low) * u
+
+
+@dataclass(frozen=True)
+class MultiDiscreteActions:
+    """One choice per component, component c among `nvec[c]` values; a batch is int64 `[B, N, len(nvec)]`."""
+
+    nvec: tuple[int, ...]
+
+    def sample(
+        self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None
+    ) -> Tensor:
+        high = torch.tensor(self.nvec, device=device)
+        u = torch.rand((*shape, len(self.nvec)), device=device, generator=generator)
+        return (u * high).long().clamp_max(high - 1)
+
+
+@dataclass(frozen=True)
+class EdgeChoiceActions:
+    """Each robot picks one of its candidate edges (e.g. the next waypoint on a graph).
+
+    The candidates are edges of the observation graph whose target is the robot's node
+    and whose `candidate` flag is set; a batch of actions is int64 `[B, N]`, the index of
+    the chosen edge among that robot's candidates in edge order. `max_candidates` bounds
+    the count per robot.
+    """
+
+    max_candidates: int
+
+
+ActionSpace = DiscreteActions | ContinuousActions | MultiDiscreteActions | EdgeChoiceActions
+
 # The 9 moves of a holonomic robot: 3 choices per axis. The flat index follows VMAS's
 # discrete encoding for discrete_action_nvec=[3, 3]: index = 3 * cx + cy, where per axis
 # the code c is 0 for no push, 1 for -u_range and 2 for +u_range.
