@@ -1,6 +1,30 @@
-"""Graphs from positions: full and radius edge sets, typed robot + landmark graphs."""
+"""Graphs from positions: full, radius (dense or cell list) and kNN edge sets, edge features,
+typed robot + landmark graphs, communication masks."""
 
 from swarmgnn.graphs.entity import EntityGraphBuilder
+from swarmgnn.graphs.masks import drop_edges, drop_graph_edges, mask_edges, mask_graph_edges
+from swarmgnn.graphs.neighbours import (
+    build_graph,
+    edge_features,
+    full_edges,
+    knn_edges,
+    radius_edges,
+    radius_edges_with_stats,
+)
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
 
-__all__ = ["EntityGraphBuilder", "full_pairs", "radius_pairs"]
+__all__ = [
+    "EntityGraphBuilder",
+    "build_graph",
+    "drop_edges",
+    "drop_graph_edges",
+    "edge_features",
+    "full_edges",
+    "full_pairs",
+    "knn_edges",
+    "mask_edges",
+    "mask_graph_edges",
+    "radius_edges",
+    "radius_edges_with_stats",
+    "radius_pairs",
+]

@@ -11,9 +11,10 @@ from torch import Tensor
 from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.graphs.neighbours import knn_edges, radius_edges_with_stats, use_dense, warn_dropped
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
 
-TOPOLOGIES = ("full", "radius")
+TOPOLOGIES = ("full", "radius", "knn")
 EDGE_DIM = 3  # relative position (source - target) and distance
 
 
@@ -27,13 +28,23 @@ class EntityGraphBuilder:
     Node features are `[agent features | landmark features | is_robot, is_landmark]`
     (zeros in the block a node does not have), plus the robot's index when
     `agent_id_feature` is set. Edges: robot -> robot (all pairs for `full`, pairs within
-    `comm_range` for `radius`) and landmark -> robot (all, or within `landmark_range`).
-    Edge features: source position minus target position, and distance.
+    `comm_range` for `radius`, each robot's `k` nearest robots for `knn`) and landmark -> robot
+    (all, or within `landmark_range`). Edge features: source position minus target position,
+    and distance.
+
+    Radius edges come from `neighbours.radius_edges` (dense for small teams, the cell list for
+    large ones). Ranged landmark -> robot edges are dense (B x N x L distances) while B N L is
+    small, as in the swarm tasks; beyond that they come from one cell list over robots and
+    landmarks together, keeping only the landmark -> robot pairs, so the cost grows with
+    N + L + (pairs within `landmark_range`) instead of N x L.
 
     Args:
         agent_dim: Fa. landmark_dim: Fl (0 when the task has no landmarks).
-        topology: "full" or "radius".
+        topology: "full", "radius" or "knn".
         comm_range: robot-robot communication range for "radius".
+        k: neighbours per robot for "knn" (clipped to N - 1).
+        max_neighbours: optional cap for "radius": each robot keeps its nearest robots and a
+            `UserWarning` says how many edges were dropped.
         landmark_range: sensing range of landmarks; None means every robot sees every landmark.
         agent_id_feature: append the robot's index to its features (breaks permutation invariance).
     """
@@ -44,12 +55,20 @@ class EntityGraphBuilder:
     comm_range: float = 0.5
     landmark_range: float | None = None
     agent_id_feature: bool = False
+    k: int = 4
+    max_neighbours: int | None = None
 
     def __post_init__(self) -> None:
         if self.topology not in TOPOLOGIES:
             raise ConfigError("task.topology", f"unknown topology {self.topology!r}; allowed: {', '.join(TOPOLOGIES)}")
-        if self.comm_range <= 0:
+        if not self.comm_range > 0:
             raise ConfigError("task.comm_range", f"must be > 0, got {self.comm_range}")
+        if not isinstance(self.k, int) or self.k < 1:
+            raise ConfigError("task.k", f"must be an integer >= 1, got {self.k!r}")
+        if self.max_neighbours is not None and self.max_neighbours < 1:
+            raise ConfigError("task.max_neighbours", f"must be >= 1 or None, got {self.max_neighbours}")
+        if self.landmark_range is not None and not self.landmark_range > 0:
+            raise ConfigError("task.landmark_range", f"must be > 0 or None, got {self.landmark_range}")
 
     @property
     def node_dim(self) -> int:
@@ -113,17 +132,44 @@ class EntityGraphBuilder:
         if self.topology == "full":
             env, src, dst = full_pairs(b, n, n, exclude_diagonal=True, device=device)
         else:
-            env, src, dst = radius_pairs(agent_pos, agent_pos, self.comm_range, exclude_diagonal=True)
+            if self.topology == "radius":
+                robot_edges, dropped = radius_edges_with_stats(
+                    agent_pos, self.comm_range, max_neighbours=self.max_neighbours
+                )
+                if dropped:
+                    warn_dropped(dropped, self.max_neighbours, stacklevel=3)
+            else:
+                robot_edges = knn_edges(agent_pos, self.k)
+            env = torch.div(robot_edges[1], n, rounding_mode="floor")
+            src, dst = robot_edges[0] - env * n, robot_edges[1] - env * n
         if n_landmarks:
             if self.landmark_range is None:
                 l_env, l_src, l_dst = full_pairs(b, n_landmarks, n, exclude_diagonal=False, device=device)
             else:
-                l_env, l_src, l_dst = radius_pairs(landmark_pos, agent_pos, self.landmark_range, exclude_diagonal=False)
+                l_env, l_src, l_dst = _sensing_pairs(landmark_pos, agent_pos, self.landmark_range)
             env = torch.cat([env, l_env])
             src = torch.cat([src, l_src + n])  # landmarks sit after the robots of their env
             dst = torch.cat([dst, l_dst])
         offset = env * nodes_per_env
         return torch.stack([src + offset, dst + offset])
+
+
+def _sensing_pairs(landmark_pos: Tensor, agent_pos: Tensor, sensing_range: float) -> tuple[Tensor, Tensor, Tensor]:
+    """(env, landmark, robot) local ids of the landmark -> robot pairs within `sensing_range`.
+
+    Dense B x L x N distances while that is small; otherwise one cell list over robots and
+    landmarks together (N + L nodes per environment), keeping the landmark -> robot edges."""
+    b, n, _ = agent_pos.shape
+    n_landmarks = landmark_pos.shape[1]
+    if use_dense(b, max(n, n_landmarks)):
+        return radius_pairs(landmark_pos, agent_pos, sensing_range, exclude_diagonal=False)
+    per_env = n + n_landmarks
+    both = torch.cat([agent_pos, landmark_pos], dim=1)
+    edges, _ = radius_edges_with_stats(both, sensing_range, method="cells")
+    env = torch.div(edges[1], per_env, rounding_mode="floor")
+    src, dst = edges[0] - env * per_env, edges[1] - env * per_env
+    keep = (src >= n) & (dst < n)
+    return env[keep], src[keep] - n, dst[keep]
 
 
 @lru_cache(maxsize=32)

@@ -38,19 +38,21 @@ def radius_pairs(
 ) -> tuple[Tensor, Tensor, Tensor]:
     """(source, target) pairs closer than `radius` (inclusive), per environment.
 
-    Batched dense distances: O(B * N_src * N_dst), right for the small teams of the
-    swarm tasks.
+    Batched dense distances: O(B * N_src * N_dst), right for the small teams of the swarm
+    tasks (`neighbours.radius_edges` has the cell list for large ones). A pair is close when
+    `sum((p_src - p_dst)^2) <= radius^2`, the same test as `neighbours.radius_edges`.
 
     Args:
-        src_pos: `[B, N_src, 2]`; dst_pos: `[B, N_dst, 2]`.
+        src_pos: `[B, N_src, D]`; dst_pos: `[B, N_dst, D]`.
     Returns:
-        `(env, src, dst)`, each `[E]`, with local node ids.
+        `(env, src, dst)`, each `[E]`, with local node ids, sorted by (env, src, dst).
     """
-    dist = torch.cdist(src_pos, dst_pos)
-    close = dist <= radius
+    d2 = None
+    for k in range(src_pos.shape[-1]):
+        diff = src_pos[..., k].unsqueeze(2) - dst_pos[..., k].unsqueeze(1)  # [B, N_src, N_dst]
+        d2 = diff * diff if d2 is None else d2.addcmul_(diff, diff)
+    close = d2 <= radius * radius
     if exclude_diagonal:
-        n = min(src_pos.shape[1], dst_pos.shape[1])
-        idx = torch.arange(n, device=src_pos.device)
-        close[:, idx, idx] = False
+        close.diagonal(dim1=1, dim2=2).fill_(False)
     env, src, dst = close.nonzero(as_tuple=True)
     return env, src, dst
