@@ -44,9 +44,16 @@ def test_any_team_size_and_a_lonely_robot_acts_on_its_own_state(n):
 def test_thesis_preset_and_bad_options():
     builder = EntityGraphBuilder(6)
     net = build_model("gat_q", builder.node_dim, builder.edge_dim, 9, {"preset": "thesis"})
-    assert not net.convs[0].add_self_loops and net.convs[0].lin_edge is None
+    assert not net.backbone.config.self_loops and net.backbone.convs[0].lin_edge is None
+    # No self loops and no root weight: a robot without neighbours does not see its own state.
+    lonely = EntityGraphBuilder(6, topology="radius", comm_range=1e-6)
+    thesis = build_model("gat_q", lonely.node_dim, lonely.edge_dim, 9, {"preset": "thesis"})
+    obs = _obs(1, 2, torch.Generator().manual_seed(0))
+    moved = {k: v.clone() for k, v in obs.items()}
+    moved["agent_x"][0, 0] += 1.0
+    assert torch.allclose(thesis(lonely(obs)), thesis(lonely(moved)))
     custom = build_model("gat_q", builder.node_dim, builder.edge_dim, 9, {"hidden": [16, 8], "head": []})
-    assert len(custom.convs) == 2
+    assert len(custom.backbone.convs) == 2
     with pytest.raises(ConfigError, match="model.preset"):
         build_model("gat_q", 8, 3, 9, {"preset": "nope"})
     with pytest.raises(ConfigError, match="model.hidden"):

@@ -1,4 +1,4 @@
-"""GAT Q-network: a stack of PyG `GATConv` layers, then an MLP head giving Q-values per robot."""
+"""`gnn` backbone: a stack of PyG convolutions chosen by name, then an optional MLP head."""
 
 from __future__ import annotations
 
@@ -6,91 +6,160 @@ from dataclasses import dataclass
 
 import torch
 from torch import Tensor, nn
-from torch_geometric.nn import GATConv
+from torch_geometric.nn import GATConv, GATv2Conv, GCNConv, GraphConv, TransformerConv
+from torch_geometric.utils import add_self_loops, remove_self_loops
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.models.mlp import activation, check_widths, make_mlp
+
+CONVS = ("gcn", "graphconv", "gat", "gatv2", "transformer")
+ATTENTION = ("gat", "gatv2", "transformer")  # take `heads` and `edge_attr` (edge_dim)
+AGGRS = ("add", "mean", "max")
 
 
 @dataclass
-class GATQNetConfig:
-    """Sizes of the GAT Q-network.
+class GNNConfig:
+    """Options of the `gnn` backbone.
 
-    `hidden`: widths of the GAT layers; `head`: widths of the Linear layers before the
-    Q-value output. `self_loops` adds each node to its own neighbourhood so a robot's own
-    state always reaches its output (the thesis network had none: preset `thesis`).
-    `edge_features` passes the edge features (relative position, distance) to attention.
-    `residual` adds a root weight (a linear map of the node's own input) to every layer.
+    - `conv`: "gcn" (`GCNConv`), "graphconv" (`GraphConv`), "gat" (`GATConv`), "gatv2"
+      (`GATv2Conv`) or "transformer" (`TransformerConv`).
+    - `hidden`: output width of each convolution, e.g. `[32, 16, 8]`; `activation` follows each.
+    - `head`: widths of an MLP applied to every node after the convolutions (Linear + activation
+      each); empty for none.
+    - `aggr`: neighbourhood aggregation of `graphconv` ("add", "mean", "max"). The other layers
+      ignore it: GCN sums with degree normalization, the attention layers sum with attention weights.
+    - `heads`: attention heads of gat, gatv2 and transformer, averaged (so widths stay `hidden`);
+      ignored by gcn and graphconv.
+    - `edge_features`: gat, gatv2 and transformer attend with the edge features (`edge_dim`);
+      gcn and graphconv take one scalar weight per edge at most, so for them each layer learns
+      `sigmoid(Linear(edge_attr))` as that weight. False: edge features are not used.
+    - `self_loops`: each node is its own neighbour (gcn, gat, gatv2; the self-loop edge feature
+      of gat/gatv2 is the mean of the node's incoming ones, as `GATConv` makes it). For gat/gatv2
+      the backbone adds the loops once per forward pass rather than in every layer (same result,
+      less work). Ignored by graphconv and transformer, which see a node's own state through
+      their root weight.
+    - `residual`: add a linear map of each node's own input to every layer's output: `residual`
+      of gat/gatv2, `root_weight` of transformer, a Linear skip for gcn. graphconv always has
+      its root weight, so for it this is ignored.
+
+    A robot with no neighbours still gets an output from its own state whenever `self_loops`
+    or `residual` reaches it (the defaults do for every conv).
     """
 
+    conv: str = "gat"
     hidden: tuple[int, ...] = (32, 32, 32)
-    head: tuple[int, ...] = (32,)
-    heads: int = 1
-    self_loops: bool = True
-    edge_features: bool = True
-    residual: bool = True
+    head: tuple[int, ...] = ()
     activation: str = "relu"
+    aggr: str = "add"
+    heads: int = 1
+    edge_features: bool = True
+    self_loops: bool = True
+    residual: bool = True
+
+    def validate(self, prefix: str = "model") -> None:
+        """ConfigError naming `prefix.field` for a bad value."""
+        if self.conv not in CONVS:
+            raise ConfigError(f"{prefix}.conv", f"unknown {self.conv!r}; allowed: {', '.join(CONVS)}")
+        if self.aggr not in AGGRS:
+            raise ConfigError(f"{prefix}.aggr", f"unknown {self.aggr!r}; allowed: {', '.join(AGGRS)}")
+        if self.heads < 1:
+            raise ConfigError(f"{prefix}.heads", f"must be >= 1, got {self.heads}")
+        check_widths(self.hidden, f"{prefix}.hidden")
+        check_widths(self.head, f"{prefix}.head", allow_empty=True)
+        activation(self.activation, f"{prefix}.activation")
 
 
 PRESETS: dict[str, dict[str, object]] = {
     "default": {},
-    "thesis": {"self_loops": False, "edge_features": False, "residual": False},
+    # The CNN-vs-GNN comparison's best: 3 TransformerConv layers of 32, then a 2-layer MLP head.
+    "transformer_mlp": {"conv": "transformer", "hidden": [32, 32, 32], "head": [32, 32]},
 }
 
-ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU}
+
+def _conv(config: GNNConfig, in_dim: int, out_dim: int, edge_dim: int) -> nn.Module:
+    edge = edge_dim if config.edge_features else None
+    if config.conv == "gcn":
+        return GCNConv(in_dim, out_dim, add_self_loops=config.self_loops)
+    if config.conv == "graphconv":
+        return GraphConv(in_dim, out_dim, aggr=config.aggr)
+    if config.conv == "gat":
+        return GATConv(
+            in_dim,
+            out_dim,
+            heads=config.heads,
+            concat=False,
+            add_self_loops=False,  # added once by the backbone
+            edge_dim=edge,
+            residual=config.residual,
+        )
+    if config.conv == "gatv2":
+        return GATv2Conv(
+            in_dim,
+            out_dim,
+            heads=config.heads,
+            concat=False,
+            add_self_loops=False,  # added once by the backbone
+            edge_dim=edge,
+            residual=config.residual,
+        )
+    return TransformerConv(
+        in_dim, out_dim, heads=config.heads, concat=False, edge_dim=edge, root_weight=config.residual
+    )
 
 
-class GATQNet(nn.Module):
-    """Maps a `GraphBatch` to Q-values `[B, N, n_actions]` for its robots.
+class GNNBackbone(nn.Module):
+    """A stack of PyG convolutions (`config.conv`) with an activation after each, then `head`.
 
     Args:
         node_dim: F of `x [V, F]`. edge_dim: D of `edge_attr [E, D]`.
-        n_actions: number of discrete actions.
+
+    `forward(graph) -> [V, out_dim]` for every node; `out_dim` is `head[-1]`, else `hidden[-1]`.
+    A K-layer stack sees K hops: a node's output depends only on nodes at most K edges away.
+
+    Modules: `convs` (the convolutions), `edge_weights` (gcn/graphconv with edge features:
+    one `Linear(D, 1)` per layer), `skips` (gcn with `residual`: one `Linear` per layer),
+    `head` (the MLP).
     """
 
-    def __init__(self, node_dim: int, edge_dim: int, n_actions: int, config: GATQNetConfig) -> None:
+    def __init__(self, node_dim: int, edge_dim: int, config: GNNConfig) -> None:
         super().__init__()
-        if config.activation not in ACTIVATIONS:
-            raise ConfigError("model.activation", f"unknown {config.activation!r}; allowed: {', '.join(ACTIVATIONS)}")
-        if not config.hidden or min(config.hidden) < 1 or config.heads < 1:
-            raise ConfigError("model.hidden", f"needs at least one layer, all widths >= 1; got {list(config.hidden)}")
+        config.validate()
+        act = activation(config.activation)
         self.config = config
-        act = ACTIVATIONS[config.activation]
         self.convs = nn.ModuleList()
-        width = node_dim
-        for out in config.hidden:
-            self.convs.append(
-                GATConv(
-                    width,
-                    out,
-                    heads=config.heads,
-                    concat=False,
-                    add_self_loops=config.self_loops,
-                    edge_dim=edge_dim if config.edge_features else None,
-                    residual=config.residual,
-                )
-            )
-            width = out
-        self.act = act()
-        layers: list[nn.Module] = []
-        for out in config.head:
-            layers += [nn.Linear(width, out), act()]
-            width = out
-        layers.append(nn.Linear(width, n_actions))
-        self.head = nn.Sequential(*layers)
-
-    def node_embeddings(self, graph: GraphBatch) -> Tensor:
-        """`[V, hidden[-1]]` node outputs of the GAT stack."""
-        h = graph.x
-        edge_attr = graph.edge_attr if self.config.edge_features else None
-        for conv in self.convs:
-            h = self.act(conv(h, graph.edge_index, edge_attr=edge_attr))
-        return h
+        widths = (node_dim, *config.hidden)
+        for in_dim, out_dim in zip(widths[:-1], widths[1:], strict=True):
+            self.convs.append(_conv(config, in_dim, out_dim, edge_dim))
+        scalar_weights = config.conv in ("gcn", "graphconv") and config.edge_features
+        self.edge_weights = nn.ModuleList(nn.Linear(edge_dim, 1) for _ in config.hidden) if scalar_weights else None
+        gcn_skip = config.conv == "gcn" and config.residual
+        self.skips = (
+            nn.ModuleList(nn.Linear(i, o, bias=False) for i, o in zip(widths[:-1], widths[1:], strict=True))
+            if gcn_skip
+            else None
+        )
+        self.nonlinearity = act()
+        self.head = make_mlp(config.hidden[-1], config.head, act, last_activation=True)
+        self.out_dim = config.head[-1] if config.head else config.hidden[-1]
+        self._edge_attr = config.edge_features and config.conv in ATTENTION
+        self._add_loops = config.self_loops and config.conv in ("gat", "gatv2")
 
     def forward(self, graph: GraphBatch) -> Tensor:
-        h = self.node_embeddings(graph)
-        return self.head(h[graph.agent_index])
-
-
-def count_parameters(module: torch.nn.Module) -> int:
-    return sum(p.numel() for p in module.parameters())
+        h, edge_index = graph.x, graph.edge_index
+        edge_attr = graph.edge_attr if self._edge_attr else None
+        if self._add_loops:
+            edge_index, edge_attr = remove_self_loops(edge_index, edge_attr)
+            edge_index, edge_attr = add_self_loops(edge_index, edge_attr, fill_value="mean", num_nodes=graph.num_nodes)
+        for layer, conv in enumerate(self.convs):
+            if self._edge_attr:
+                out = conv(h, edge_index, edge_attr=edge_attr)
+            elif self.edge_weights is not None:
+                weight = torch.sigmoid(self.edge_weights[layer](graph.edge_attr)).squeeze(-1)
+                out = conv(h, edge_index, edge_weight=weight)
+            else:
+                out = conv(h, edge_index)
+            if self.skips is not None:
+                out = out + self.skips[layer](h)
+            h = self.nonlinearity(out)
+        return self.head(h)

@@ -1,0 +1,123 @@
+"""`graphnet` backbone: encode-process-decode Graph Network (one GN core block applied K times)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+from torch_geometric.utils import scatter
+
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.models.mlp import activation, make_mlp
+
+CORES = ("mlp", "linear")
+AGGRS = ("mean", "sum", "max")
+
+
+@dataclass
+class GraphNetConfig:
+    """Options of the `graphnet` backbone.
+
+    - `core`: "mlp" (GN-MLP: edge update `MLP([edge, sender, receiver])`, aggregation `aggr`,
+      node update `MLP([node, aggregated])`) or "linear" (GN-Linear: the message on an edge is
+      its sender's latent, mean aggregation, node update one `Linear([node, aggregated])`; no
+      learned edge function, so edge features are not used).
+    - `latent`: width of node and edge latents (and of each decoded output).
+    - `mlp_layers`: Linear layers in every MLP (encoders, core functions, decoder).
+    - `steps`: K, how often the core (shared weights) is applied; the output sees K hops.
+    - `aggr`: "mean", "sum" or "max" over a node's incoming edges (GN-MLP; GN-Linear uses mean).
+    - `out_dim`: width of the output layer.
+    - `edge_features`: encode `edge_attr` into the initial edge latents (GN-MLP); False: they start at 0.
+    - `layer_norm`: a `LayerNorm` after the encoders and the core's MLPs (not the decoder), so
+      latents keep unit scale through the deep stack; without it a default-initialized GN-MLP
+      passes almost nothing from a neighbour at the start of training.
+    """
+
+    core: str = "mlp"
+    latent: int = 16
+    mlp_layers: int = 3
+    steps: int = 2
+    aggr: str = "mean"
+    out_dim: int = 16
+    activation: str = "relu"
+    edge_features: bool = True
+    layer_norm: bool = True
+
+    def validate(self, prefix: str = "model") -> None:
+        """ConfigError naming `prefix.field` for a bad value."""
+        if self.core not in CORES:
+            raise ConfigError(f"{prefix}.core", f"unknown {self.core!r}; allowed: {', '.join(CORES)}")
+        if self.aggr not in AGGRS:
+            raise ConfigError(f"{prefix}.aggr", f"unknown {self.aggr!r}; allowed: {', '.join(AGGRS)}")
+        for name in ("latent", "mlp_layers", "steps", "out_dim"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{prefix}.{name}", f"must be >= 1, got {getattr(self, name)}")
+        activation(self.activation, f"{prefix}.activation")
+
+
+class GraphNet(nn.Module):
+    """Encode-process-decode: encode nodes (and edges), apply the core K times, decode the
+    encoded input and every step's node latents with one decoder, concatenate the K + 1
+    decoded outputs `[V, (K+1) * latent]` and map them with `Linear + activation` to `out_dim`.
+
+    Args:
+        node_dim: F of `x [V, F]`. edge_dim: D of `edge_attr [E, D]`.
+
+    `forward(graph) -> [V, out_dim]`; `forward_with_edges(graph)` also gives the final edge
+    latents `[E, latent]` (GN-Linear: the sender's final node latent).
+    """
+
+    def __init__(self, node_dim: int, edge_dim: int, config: GraphNetConfig) -> None:
+        super().__init__()
+        config.validate()
+        act = activation(config.activation)
+        self.config = config
+        widths = (config.latent,) * config.mlp_layers
+
+        def mlp(in_dim: int, norm: bool = config.layer_norm) -> nn.Sequential:
+            layers = make_mlp(in_dim, widths, act, last_activation=False)
+            return nn.Sequential(*layers, nn.LayerNorm(config.latent)) if norm else layers
+
+        latent = config.latent
+        self.node_encoder = mlp(node_dim)
+        self.decoder = mlp(latent, norm=False)
+        self.output = nn.Sequential(nn.Linear((config.steps + 1) * latent, config.out_dim), act())
+        self.out_dim = config.out_dim
+        self._reduce = "mean" if config.core == "linear" else config.aggr
+        self.edge_encoder: nn.Module | None = None
+        if config.core == "mlp":
+            if config.edge_features:
+                self.edge_encoder = mlp(edge_dim)
+            self.edge_update: nn.Module = mlp(3 * latent)
+            self.node_update: nn.Module = mlp(2 * latent)
+        else:
+            self.node_update = nn.Linear(2 * latent, latent)
+
+    def forward(self, graph: GraphBatch) -> Tensor:
+        return self.forward_with_edges(graph)[0]
+
+    def forward_with_edges(self, graph: GraphBatch) -> tuple[Tensor, Tensor]:
+        """`(node_out [V, out_dim], edge_latent [E, latent])` after K core steps."""
+        src, dst = graph.edge_index
+        num_nodes = graph.num_nodes
+        h = self.node_encoder(graph.x)
+        if self.config.core == "mlp":
+            if self.edge_encoder is not None:
+                e = self.edge_encoder(graph.edge_attr)
+            else:
+                e = h.new_zeros(src.numel(), self.config.latent)
+        decoded = [self.decoder(h)]
+        for _ in range(self.config.steps):
+            h_src = h.index_select(0, src)
+            if self.config.core == "mlp":
+                e = self.edge_update(torch.cat([e, h_src, h.index_select(0, dst)], dim=-1))
+            else:
+                e = h_src
+            aggregated = scatter(e, dst, dim=0, dim_size=num_nodes, reduce=self._reduce)
+            h = self.node_update(torch.cat([h, aggregated], dim=-1))
+            decoded.append(self.decoder(h))
+        if self.config.core == "linear":
+            e = h.index_select(0, src)
+        return self.output(torch.cat(decoded, dim=-1)), e

@@ -1,0 +1,102 @@
+"""Q-networks for DQN: any backbone, then one Linear layer to Q-values per robot.
+
+`gnn_q` takes any backbone by name; `gat_q` is its GAT preset with the option names (and the
+checkpoint layout) that the first GAT Q-network had.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from torch import Tensor, nn
+
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.models.gnn import GNNBackbone, GNNConfig
+
+
+class QNetwork(nn.Module):
+    """`Linear(backbone.out_dim, n_actions)` on the backbone's outputs at the robot nodes.
+
+    Args:
+        backbone: maps a `GraphBatch` to `[V, out_dim]` and has an int `out_dim`.
+        n_actions: number of discrete actions.
+
+    `forward(graph) -> [B, N, n_actions]`, in `graph.agent_index` order.
+    """
+
+    def __init__(self, backbone: nn.Module, n_actions: int) -> None:
+        super().__init__()
+        self.backbone = backbone
+        self.out = nn.Linear(backbone.out_dim, n_actions)
+
+    def forward(self, graph: GraphBatch) -> Tensor:
+        return self.out(self.backbone(graph)[graph.agent_index])
+
+
+@dataclass
+class GATQNetConfig:
+    """Options of `gat_q` (kept as the first GAT Q-network named them; checkpoints record them).
+
+    `hidden`: widths of the GAT layers; `head`: widths of the Linear layers before the
+    Q-value output. `self_loops` adds each node to its own neighbourhood so a robot's own
+    state always reaches its output (the thesis network had none: preset `thesis`).
+    `edge_features` passes the edge features (relative position, distance) to attention.
+    `residual` adds a root weight (a linear map of the node's own input) to every layer.
+    """
+
+    hidden: tuple[int, ...] = (32, 32, 32)
+    head: tuple[int, ...] = (32,)
+    heads: int = 1
+    self_loops: bool = True
+    edge_features: bool = True
+    residual: bool = True
+    activation: str = "relu"
+
+
+GAT_Q_PRESETS: dict[str, dict[str, object]] = {
+    "default": {},
+    "thesis": {"self_loops": False, "edge_features": False, "residual": False},
+}
+
+
+class GATQNet(QNetwork):
+    """`gat_q`: `QNetwork` over the `gnn` backbone with `conv: gat`.
+
+    Loads state dicts of the first GATQNet (keys `convs.*`, `head.{0,2,..}.*`, with the
+    Q-value layer last in `head`) as well as its own (`backbone.*`, `out.*`).
+    """
+
+    def __init__(self, node_dim: int, edge_dim: int, n_actions: int, config: GATQNetConfig) -> None:
+        gnn = GNNConfig(
+            conv="gat",
+            hidden=config.hidden,
+            head=config.head,
+            activation=config.activation,
+            heads=config.heads,
+            edge_features=config.edge_features,
+            self_loops=config.self_loops,
+            residual=config.residual,
+        )
+        super().__init__(GNNBackbone(node_dim, edge_dim, gnn), n_actions)
+        self.config = config
+
+    def load_state_dict(self, state_dict: Mapping[str, Any], strict: bool = True, assign: bool = False) -> Any:
+        if any(key.startswith("convs.") for key in state_dict):
+            state_dict = _from_first_layout(state_dict, len(self.config.head))
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
+
+
+def _from_first_layout(state_dict: Mapping[str, Any], n_head: int) -> dict[str, Any]:
+    """Rename the first GATQNet's keys: `convs.*` -> `backbone.convs.*`; its head
+    `Sequential(Linear, act, ..., Linear)` -> `backbone.head.*` (same indices) and `out.*`."""
+    renamed = {}
+    for key, value in state_dict.items():
+        if key.startswith("convs."):
+            key = "backbone." + key
+        elif key.startswith("head."):
+            index, rest = key[len("head.") :].split(".", 1)
+            key = "out." + rest if int(index) == 2 * n_head else f"backbone.head.{index}.{rest}"
+        renamed[key] = value
+    return renamed
