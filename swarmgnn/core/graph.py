@@ -20,6 +20,8 @@ class GraphBatch:
         batch: environment of each node `[V]`.
         node_type: `[V]` int, 0 for robots, 1 for landmarks (obstacles, goals, ...).
         agent_index: `[B, N]` node ids of the robots that act, in robot order.
+        candidate: optional `[E]` bool, the edges a robot may choose (edge-choice actions:
+            a robot's candidates are the flagged edges into its node, in edge order).
     """
 
     x: Tensor
@@ -29,6 +31,7 @@ class GraphBatch:
     batch: Tensor
     node_type: Tensor
     agent_index: Tensor
+    candidate: Tensor | None = None
 
     @property
     def num_graphs(self) -> int:
@@ -43,4 +46,4 @@ class GraphBatch:
         return int(self.edge_index.shape[1])
 
     def to(self, device: torch.device | str) -> GraphBatch:
-        return GraphBatch(**{k: v.to(device) for k, v in self.__dict__.items()})
+        return GraphBatch(**{k: None if v is None else v.to(device) for k, v in self.__dict__.items()})

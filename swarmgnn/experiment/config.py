@@ -8,11 +8,12 @@ from typing import Any
 
 import yaml
 
-from swarmgnn.algos import LEARNER_CONFIGS, LEARNERS
+from swarmgnn.algos import LEARNER_CONFIGS, LEARNERS, uses_q_network
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.options import build_options, options_dict
 from swarmgnn.envs import TASKS
 from swarmgnn.models import MODELS, model_config
+from swarmgnn.models.actor_critic import ACTOR_CRITIC, actor_critic_config
 
 
 @dataclass
@@ -67,6 +68,7 @@ class TrainSpec:
     checkpoint_every: int = 50_000
     validate_every: int = 0
     validate_episodes: int = 32
+    init_from: str | None = None  # a run folder or checkpoint whose policy weights start this run (e.g. BC -> PPO)
 
 
 @dataclass
@@ -137,14 +139,14 @@ def config_from_dict(raw: dict[str, Any]) -> ExperimentConfig:
         prefix="config",
     )
     top.task = build_options(TaskSpec, raw.get("task", {}), prefix="task")
-    top.model = build_options(ComponentSpec, raw.get("model", {"name": "gat_q"}), prefix="model")
     top.learner = build_options(ComponentSpec, raw.get("learner", {"name": "dqn"}), prefix="learner")
+    LEARNERS.get(top.learner.name, field="learner.name")
+    default_model = "gat_q" if uses_q_network(top.learner.name) else ACTOR_CRITIC
+    top.model = build_options(ComponentSpec, raw.get("model", {"name": default_model}), prefix="model")
     top.train = build_options(TrainSpec, raw.get("train", {}), prefix="train")
 
     TASKS.get(top.task.name, field="task.name")
-    MODELS.get(top.model.name, field="model.name")
-    LEARNERS.get(top.learner.name, field="learner.name")
-    model_config(top.model.name, top.model.options)
+    network_config(top)
     learner_options(top).validate()
     if top.device not in DEVICES:
         raise ConfigError("device", f"unknown {top.device!r}; allowed: {', '.join(DEVICES)}")
@@ -163,6 +165,21 @@ def config_from_dict(raw: dict[str, Any]) -> ExperimentConfig:
         if value < low:
             raise ConfigError(name, f"must be >= {low}, got {value}")
     return top
+
+
+def network_config(config: ExperimentConfig) -> Any:
+    """The validated options of the learner's network: a Q-model's config for Q-learners (DQN),
+    an `ActorCriticConfig` (model name `actor_critic`) for every other learner."""
+    if uses_q_network(config.learner.name):
+        if config.model.name == ACTOR_CRITIC:
+            raise ConfigError(
+                "model.name", f"learner {config.learner.name} needs a Q-network; allowed: {', '.join(MODELS.names())}"
+            )
+        MODELS.get(config.model.name, field="model.name")
+        return model_config(config.model.name, config.model.options)
+    if config.model.name != ACTOR_CRITIC:
+        raise ConfigError("model.name", f"learner {config.learner.name} trains a policy; allowed: {ACTOR_CRITIC}")
+    return actor_critic_config(config.model.options)
 
 
 def learner_options(config: ExperimentConfig) -> Any:

@@ -23,12 +23,21 @@ TRAINED = "trained"
 
 
 def greedy_policy(net: nn.Module) -> Policy:
-    """Acts greedily on the Q-values (or logits) the network gives each robot."""
+    """Deterministic actions of a trained network: `net.act(graph, deterministic=True)` for a policy
+    that has `act` (an `ActorCritic`: argmax or the bounded mean), else greedy argmax over the
+    Q-values the network gives each robot (DQN)."""
 
-    def act(obs: Observation, env: TeamEnv) -> Tensor:
+    if hasattr(net, "act"):
+
+        def act(obs: Observation, env: TeamEnv) -> Tensor:
+            return net.act(env.graph_builder(obs), deterministic=True)
+
+        return act
+
+    def act_greedy(obs: Observation, env: TeamEnv) -> Tensor:
         return net(env.graph_builder(obs)).argmax(dim=-1)
 
-    return act
+    return act_greedy
 
 
 def expert_policy(name: str, seed: int) -> Policy:
@@ -51,8 +60,16 @@ def load_trained_net(
     data = load_checkpoint(path)
     check_compatible(data["meta"], model_meta(config, env), path)
     net = build_policy_net(config, env)
-    net.load_state_dict(data["payload"]["learner"]["q_net"])
+    net.load_state_dict(policy_weights(data["payload"]["learner"], path))
     return net.eval()
+
+
+def policy_weights(learner_state: dict[str, Any], path: Path) -> Any:
+    """The acting network's weights in a learner's state: `policy` (PPO, imitation) or `q_net` (DQN)."""
+    for key in ("policy", "q_net"):
+        if key in learner_state:
+            return learner_state[key]
+    raise RunError(f"checkpoint: {str(path)!r} holds no policy or q_net weights")
 
 
 @torch.no_grad()

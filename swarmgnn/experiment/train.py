@@ -50,6 +50,8 @@ def train(
     learner = build_learner(config, env, net)
     meta = {**model_meta(config, env), "config": config.to_dict(), "versions": versions()}
 
+    if config.train.init_from and not resume:
+        init_policy_from(learner.policy_net, Path(config.train.init_from))
     episodes, start_wall, best_score = 0, 0.0, float("-inf")
     if resume:
         path = run_dir / CHECKPOINT
@@ -73,7 +75,8 @@ def train(
         "env_steps_per_s",
         "wall_time",
     ]
-    columns += ["validation_return"] + [f"metric/{m}" for m in env.metric_names]
+    extra_keys = tuple(getattr(learner, "log_keys", ()))  # learner-specific stats, averaged per row
+    columns += ["validation_return"] + [f"metric/{m}" for m in env.metric_names] + list(extra_keys)
     logger = MetricsLogger(run_dir, columns, keep_until=learner.transitions if resume else None)
 
     def checkpoint(path: Path = CHECKPOINT) -> None:
@@ -102,6 +105,7 @@ def train(
     total = config.train.total_transitions
     pending: dict[str, list[float]] = {}
     losses: list[float] = []
+    extras: dict[str, list[float]] = {k: [] for k in extra_keys}
     last_log, last_ckpt = learner.transitions, learner.transitions
     log_t, log_n = time.perf_counter(), learner.transitions
     last_eps = float("nan")
@@ -119,6 +123,9 @@ def train(
             last_eps = float(stats.get("epsilon", float("nan")))
             if "loss" in stats:
                 losses.append(float(stats["loss"]))
+            for key in extra_keys:
+                if key in stats:
+                    extras[key].append(float(stats[key]))  # type: ignore[arg-type]
             if "episodes" in stats:
                 finished = stats["episodes"]
                 episodes += int(finished["episode_return"].numel())
@@ -145,6 +152,9 @@ def train(
                 }
                 for m in env.metric_names:
                     row[f"metric/{m}"] = _mean(pending.get(f"metric/{m}", []))
+                for key in extra_keys:
+                    row[key] = _mean(extras[key])
+                    extras[key] = []
                 logger.log(row)
                 if not math.isnan(row["episode_return"]):
                     bar.update(task_id, ret=f"{row['episode_return']:.1f}")
@@ -159,6 +169,20 @@ def train(
     summary = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
     (run_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def init_policy_from(net: torch.nn.Module, source: Path) -> None:
+    """Load the acting network's weights from a run folder (its checkpoints/last.pt) or a checkpoint
+    file into `net`, so a policy from one learner (BC, DAgger) starts another (PPO); shapes must match."""
+    from swarmgnn.experiment.evaluate import policy_weights
+
+    path = source / CHECKPOINT if source.is_dir() else source
+    if not path.is_file():
+        raise RunError(f"train.init_from: no checkpoint {str(path)!r}")
+    try:
+        net.load_state_dict(policy_weights(load_checkpoint(path)["payload"]["learner"], path))
+    except RuntimeError as err:
+        raise RunError(f"train.init_from: {str(path)!r} holds another network ({str(err).splitlines()[0]})") from None
 
 
 def _validate(net: torch.nn.Module, env: Any, seed: int) -> float:

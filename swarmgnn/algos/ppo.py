@@ -1,0 +1,237 @@
+"""PPO (IPPO / MAPPO) over B environments at once, on graph observations.
+
+One `iterate()` = one rollout of `rollout_steps` batched steps (T x B environment-steps),
+GAE(lambda) advantages, then `epochs` passes over the rollout in shuffled minibatches of
+`minibatch_size` environment-steps; each minibatch's graphs are rebuilt from the stored
+observation tensors in one call. Every robot is one sample of the clipped surrogate (the
+actor's parameters are shared by all robots).
+
+IPPO and MAPPO are the policy's `critic_mode`: `ippo` (each robot's critic sees what its
+actor sees) and `mappo` (a centralized critic with an agent-specific global state) learn
+each robot's own return; with `mappo_team` (`policy.team_value`) the critic learns one team
+value, so the rewards are averaged over the robots and every robot gets the team's advantage.
+
+Defaults (our choice, not the CNN-vs-GNN paper's 32 iterations / minibatch 128 / lr 5e-5):
+that paper trained for hours on a GPU; here a run must learn in minutes on a shared 2-core
+CPU, so we take fewer, larger steps: 4 epochs over a 32 x B rollout in minibatches of 512
+environment-steps (2,560 robot samples with 5 robots), Adam 3e-4 decayed linearly, the usual
+clip 0.2, GAE 0.95, gamma 0.99, gradient norm 0.5.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from swarmgnn.algos.rollout import Rollout, collect, gae
+from swarmgnn.core.env import Observation, TeamEnv
+from swarmgnn.core.errors import ConfigError
+
+LR_SCHEDULES = ("constant", "linear")
+
+
+@dataclass
+class PPOConfig:
+    """PPO settings (counts of steps are environment-steps; one env-step holds N robot samples).
+
+    - `rollout_steps`: T, batched steps per rollout (T x B env-steps per iteration).
+    - `epochs`: passes over each rollout; `minibatch_size`: env-steps per gradient step.
+    - `lr`, `lr_schedule` ("constant" or "linear" to 0 over `total_steps`), `total_steps`: the
+      env-steps the linear schedule spans (the experiment sets it to `train.total_transitions`
+      when left at 0).
+    - `gamma`, `gae_lambda`; `clip`: surrogate clip epsilon; `value_clip`: clip of the value
+      change around the old value (null: unclipped value loss); `value_coef`, `entropy_coef`.
+    - `normalize_advantages`: over the whole rollout; `max_grad_norm`: gradient clipping.
+    - `reward_scale`: rewards are multiplied by it before GAE (returns of the swarm tasks are large).
+    - `target_kl`: stop the epochs of an iteration early once the approximate KL exceeds it (null: never).
+    """
+
+    rollout_steps: int = 32
+    epochs: int = 4
+    minibatch_size: int = 512
+    lr: float = 3e-4
+    lr_schedule: str = "linear"
+    total_steps: int = 0
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    value_clip: float | None = None
+    value_coef: float = 0.5
+    entropy_coef: float = 0.0
+    normalize_advantages: bool = True
+    max_grad_norm: float = 0.5
+    reward_scale: float = 1.0
+    target_kl: float | None = None
+
+    def validate(self) -> None:
+        for name in ("rollout_steps", "epochs", "minibatch_size"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"learner.options.{name}", f"must be >= 1, got {getattr(self, name)}")
+        if self.total_steps < 0:
+            raise ConfigError("learner.options.total_steps", f"must be >= 0, got {self.total_steps}")
+        if self.lr <= 0:
+            raise ConfigError("learner.options.lr", f"must be > 0, got {self.lr}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ConfigError(
+                "learner.options.lr_schedule", f"unknown {self.lr_schedule!r}; allowed: {', '.join(LR_SCHEDULES)}"
+            )
+        for name in ("gamma", "gae_lambda"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ConfigError(f"learner.options.{name}", f"must be in [0, 1], got {getattr(self, name)}")
+        if self.clip <= 0:
+            raise ConfigError("learner.options.clip", f"must be > 0, got {self.clip}")
+        if self.value_clip is not None and self.value_clip <= 0:
+            raise ConfigError("learner.options.value_clip", f"must be > 0 or null, got {self.value_clip}")
+        for name in ("value_coef", "entropy_coef", "max_grad_norm", "reward_scale"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"learner.options.{name}", f"must be >= 0, got {getattr(self, name)}")
+        if self.target_kl is not None and self.target_kl <= 0:
+            raise ConfigError("learner.options.target_kl", f"must be > 0 or null, got {self.target_kl}")
+
+
+class PPO:
+    """Clipped-surrogate PPO for an `ActorCritic` policy over a `TeamEnv`.
+
+    Args:
+        env: the batched task.
+        policy: `distribution_and_value(graph)`, `value(graph)`, `evaluate_actions(graph, actions)`
+            and optionally `team_value` (bool), e.g. `swarmgnn.models.actor_critic.ActorCritic`.
+        config: `PPOConfig`.
+    """
+
+    log_keys = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "lr")
+
+    def __init__(self, env: TeamEnv, policy: nn.Module, config: PPOConfig) -> None:
+        config.validate()
+        self.env = env
+        self.policy = policy
+        self.config = config
+        self.team_value = bool(getattr(policy, "team_value", False))
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=1e-5)
+        self.transitions = 0
+        self.updates = 0
+        self.obs: Observation | None = None
+
+    @property
+    def policy_net(self) -> nn.Module:
+        """The network that acts (`act(graph, deterministic=True)`) once training is done."""
+        return self.policy
+
+    def start(self, seed: int) -> None:
+        self.obs = self.env.reset(seed=seed)
+
+    def current_lr(self) -> float:
+        cfg = self.config
+        if cfg.lr_schedule == "constant" or cfg.total_steps <= 0:
+            return cfg.lr
+        return cfg.lr * max(0.0, 1.0 - self.transitions / cfg.total_steps)
+
+    def iterate(self) -> dict[str, object]:
+        """One rollout and its update. Returns mean losses and `episodes` (info of the episodes that ended)."""
+        if self.obs is None:
+            raise RuntimeError("call start(seed) first")
+        lr = self.current_lr()
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        self.policy.eval()
+        rollout, self.obs, finished = collect(self.env, self.policy, self.obs, self.config.rollout_steps)
+        self.policy.train()
+        self.transitions += rollout.num_steps
+        stats: dict[str, object] = {**self.update(rollout), "lr": lr}
+        if finished:
+            stats["episodes"] = {k: torch.cat([f[k] for f in finished]) for k in finished[0]}
+        return stats
+
+    def advantages(self, rollout: Rollout) -> tuple[Tensor, Tensor]:
+        """`(advantages, returns)` `[T, B, N]` of a rollout (`team_value`: of the team's mean reward)."""
+        cfg = self.config
+        rewards = rollout.rewards * cfg.reward_scale
+        if self.team_value:
+            rewards = rewards.mean(dim=-1, keepdim=True).expand_as(rewards)
+        return gae(
+            rewards,
+            rollout.values,
+            rollout.next_values,
+            rollout.terminated,
+            rollout.truncated,
+            cfg.gamma,
+            cfg.gae_lambda,
+        )
+
+    def update(self, rollout: Rollout) -> dict[str, float]:
+        cfg = self.config
+        advantages, returns = self.advantages(rollout)
+        if cfg.normalize_advantages:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        flat = {k: v.flatten(0, 1) for k, v in rollout.obs.items()}  # [T * B, ...]
+        actions = rollout.actions.flatten(0, 1)
+        old_log_probs = rollout.log_probs.flatten(0, 1)
+        old_values = rollout.values.flatten(0, 1)
+        advantages, returns = advantages.flatten(0, 1), returns.flatten(0, 1)
+        total = actions.shape[0]
+        sums = {
+            "loss": 0.0,
+            "policy_loss": 0.0,
+            "value_loss": 0.0,
+            "entropy": 0.0,
+            "approx_kl": 0.0,
+            "clip_fraction": 0.0,
+        }
+        count = 0
+        for _ in range(cfg.epochs):
+            kls = []
+            for index in torch.randperm(total, device=actions.device).split(cfg.minibatch_size):
+                graph = self.env.graph_builder({k: v[index] for k, v in flat.items()})
+                log_prob, entropy, value = self.policy.evaluate_actions(graph, actions[index])
+                # Bounded so that exp cannot overflow (an inf ratio would turn the clipped branch's zero
+                # gradient into NaN); the clip of the surrogate acts long before 20.
+                log_ratio = (log_prob - old_log_probs[index]).clamp(-20.0, 20.0)
+                ratio = log_ratio.exp()
+                adv = advantages[index]
+                policy_loss = -torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
+                value_loss = (value - returns[index]).pow(2)
+                if cfg.value_clip is not None:
+                    clipped = old_values[index] + (value - old_values[index]).clamp(-cfg.value_clip, cfg.value_clip)
+                    value_loss = torch.max(value_loss, (clipped - returns[index]).pow(2))
+                value_loss = 0.5 * value_loss.mean()
+                entropy_mean = entropy.mean()
+                loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy_mean
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                if cfg.max_grad_norm > 0:
+                    nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                self.updates += 1
+                with torch.no_grad():
+                    approx_kl = float(((ratio - 1) - log_ratio).mean())  # the k3 estimator, >= 0
+                    clip_fraction = float(((ratio - 1).abs() > cfg.clip).float().mean())
+                kls.append(approx_kl)
+                for key, val in (
+                    ("loss", loss),
+                    ("policy_loss", policy_loss),
+                    ("value_loss", value_loss),
+                    ("entropy", entropy_mean),
+                ):
+                    sums[key] += float(val.detach())
+                sums["approx_kl"] += approx_kl
+                sums["clip_fraction"] += clip_fraction
+                count += 1
+            if cfg.target_kl is not None and sum(kls) / len(kls) > cfg.target_kl:
+                break
+        return {k: v / max(count, 1) for k, v in sums.items()}
+
+    def state_dict(self) -> dict[str, object]:
+        return {
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "counters": {"transitions": self.transitions, "updates": self.updates},
+        }
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self.policy.load_state_dict(state["policy"])  # type: ignore[arg-type]
+        self.optimizer.load_state_dict(state["optimizer"])  # type: ignore[arg-type]
+        counters = state["counters"]
+        self.transitions = int(counters["transitions"])  # type: ignore[index]
+        self.updates = int(counters["updates"])  # type: ignore[index]

@@ -1,0 +1,137 @@
+"""`swarmgnn bench ppo`: environment-steps per second of PPO's batched collection and updates.
+
+On T1 (go to position, 5 robots, one torch thread) with the GAT actor-critic of
+`configs/ppo_t1_ippo.yaml`, at several B. Collection is one `collect` of `rollout_steps`
+batched steps (env step + graph build + policy + critic); its in-process reference is the
+same env stepped with random actions and no network (so the ratio is the share of time the
+env itself takes). Updates are one epoch over such a rollout in minibatches of
+`minibatch_size` env-steps (graph rebuild + forward + backward + Adam).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from typing import Any
+
+import torch
+
+from swarmgnn.algos.ppo import PPO, PPOConfig
+from swarmgnn.algos.rollout import collect
+from swarmgnn.envs import make_task
+from swarmgnn.models.actor_critic import build_actor_critic
+
+N_AGENTS = 5
+MODEL = {
+    "actor": {"backbone": "gnn", "conv": "gat", "hidden": [32, 32]},
+    "critic": None,
+    "critic_mode": "ippo",
+    "head": {"hidden": [32]},
+    "value_hidden": [32],
+}
+
+
+def _repeat(fn: Any, seconds: float, min_iters: int = 2) -> tuple[int, float]:
+    """Calls `fn` (after one warm-up call) until `seconds` have passed, at least `min_iters` times."""
+    fn()
+    count, start = 0, time.perf_counter()
+    while count < min_iters or time.perf_counter() - start < seconds:
+        fn()
+        count += 1
+    return count, time.perf_counter() - start
+
+
+def bench_size(num_envs: int, rollout_steps: int, minibatch_size: int, seconds: float) -> dict[str, float]:
+    torch.manual_seed(0)
+    env = make_task("go_to_position", num_envs=num_envs, n_agents=N_AGENTS, seed=0, shared_reward=False)
+    b = env.graph_builder
+    policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, MODEL)
+    config = PPOConfig(rollout_steps=rollout_steps, epochs=1, minibatch_size=minibatch_size, lr_schedule="constant")
+    ppo = PPO(env, policy, config)
+    ppo.start(0)
+    steps = rollout_steps * num_envs
+    state: dict[str, Any] = {}
+
+    def collect_once() -> None:
+        state["rollout"], ppo.obs, _ = collect(env, policy, ppo.obs, rollout_steps)
+
+    def env_only() -> None:
+        for _ in range(rollout_steps):
+            env.step(env.action_space.sample((num_envs, N_AGENTS)))
+
+    calls, elapsed = _repeat(collect_once, seconds)
+    collect_rate = calls * steps / elapsed
+    calls, elapsed = _repeat(env_only, seconds)
+    env_rate = calls * steps / elapsed
+    calls, elapsed = _repeat(lambda: ppo.update(state["rollout"]), seconds)
+    update_rate = calls * steps / elapsed
+    return {
+        "num_envs": num_envs,
+        "rollout_steps": rollout_steps,
+        "minibatch_size": minibatch_size,
+        "collect_env_steps_per_s": collect_rate,
+        "env_only_env_steps_per_s": env_rate,
+        "collect_vs_env_only": collect_rate / env_rate,
+        "update_env_steps_per_s": update_rate,
+        "update_robot_samples_per_s": update_rate * N_AGENTS,
+        "iteration_env_steps_per_s": 1.0 / (1.0 / collect_rate + 1.0 / update_rate),
+    }
+
+
+def run_bench(
+    sizes: tuple[int, ...] = (64, 256, 1024), rollout_steps: int = 16, minibatch_size: int = 800, seconds: float = 5.0
+) -> dict[str, Any]:
+    """Collection and update speed at each B; machine and load average recorded before and after."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    load_before = os.getloadavg()
+    try:
+        rows = [bench_size(b, rollout_steps, minibatch_size, seconds) for b in sizes]
+    finally:
+        torch.set_num_threads(threads)
+    return {
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "torch": torch.__version__,
+            "torch_threads": 1,
+            "load_average_before": list(load_before),
+            "load_average_after": list(os.getloadavg()),
+        },
+        "task": "go_to_position",
+        "n_agents": N_AGENTS,
+        "model": MODEL,
+        "rows": rows,
+    }
+
+
+def markdown(results: dict[str, Any]) -> str:
+    m = results["machine"]
+    lines = [
+        "# `swarmgnn bench ppo`",
+        "",
+        f"T1 (go to position), {results['n_agents']} robots, GAT actor + GAT critic (2 x 32), 1 torch thread.",
+        f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}, torch {m['torch']}.",
+        f"Load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in m['load_average_before'])}; "
+        f"after: {', '.join(f'{x:.2f}' for x in m['load_average_after'])} — other processes shared the CPU.",
+        "",
+        "Env-steps per second (one env-step = one step of one environment = N robot samples). Collection:",
+        "`collect` over `rollout_steps` batched steps (env + graph + actor + critic). Env only: the same",
+        "env stepped with random actions, no network (in-process reference). Update: one epoch over the",
+        "rollout in minibatches of `minibatch_size` env-steps. Iteration: collection and one epoch together.",
+        "",
+        "| B | collect env-steps/s | env only env-steps/s | collect / env only | update env-steps/s "
+        "| update robot-samples/s | iteration env-steps/s (1 epoch) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in results["rows"]:
+        lines.append(
+            f"| {r['num_envs']} | {r['collect_env_steps_per_s']:.0f} | {r['env_only_env_steps_per_s']:.0f} "
+            f"| {r['collect_vs_env_only']:.2f} | {r['update_env_steps_per_s']:.0f} "
+            f"| {r['update_robot_samples_per_s']:.0f} | {r['iteration_env_steps_per_s']:.0f} |"
+        )
+    lines += ["", "Regenerate: `swarmgnn bench ppo` (writes docs/results/bench_ppo.json and .md).", ""]
+    return "\n".join(lines)

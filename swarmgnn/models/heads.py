@@ -1,0 +1,362 @@
+"""Action heads and value heads: per-robot features `[B, N, H]` -> a distribution over actions, or values.
+
+Every action head maps robot features `[B, N, H]` to a `torch.distributions.Distribution`
+whose batch shape is `[B, N]`: `log_prob(actions)` and `entropy()` are `[B, N]`, and
+`head.mode(dist)` is the deterministic action (argmax, or the bounded mean).
+
+- `DiscreteActions(n)` -> `CategoricalHead`: `Categorical` over n logits.
+- `ContinuousActions(dim, low, high)` -> `GaussianHead`: `Independent(Normal)` with the mean
+  bounded into the box by tanh and a state-independent learned log-std; with `squash: true`
+  a `SquashedNormal` (a Gaussian pushed through tanh and scaled into the box, with the
+  Jacobian-corrected log-prob).
+- `MultiDiscreteActions(nvec)` -> `MultiCategoricalHead`: `MultiCategorical`, independent
+  categoricals whose log-probs and entropies are summed.
+- `EdgeChoiceActions(K)` -> `EdgeChoiceHead`: `Categorical` over each robot's candidate
+  edges, padded to K with -inf.
+
+Candidate edges (edge choice): `GraphBatch.candidate` is an optional `[E]` bool flag; the
+candidates of a robot are the flagged edges whose target is the robot's node, in edge
+order, and action k picks the k-th of them. `candidate_table` turns the flag into an
+`[B, N, K]` table of edge ids (-1 where padded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+from torch.distributions import Categorical, Distribution, Independent, Normal, constraints
+
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.core.options import build_options
+from swarmgnn.core.spaces import (
+    ActionSpace,
+    ContinuousActions,
+    DiscreteActions,
+    EdgeChoiceActions,
+    MultiDiscreteActions,
+)
+from swarmgnn.models.mlp import activation, check_widths, make_mlp
+
+_SCALAR = torch.Size()  # the default sample shape: one sample
+
+
+@dataclass
+class HeadConfig:
+    """Options of an action head (and of the value heads).
+
+    - `hidden`: widths of an MLP applied before the output layer (empty: the output layer only).
+    - `activation`: of that MLP.
+    - `log_std_init`: initial log standard deviation of the Gaussian heads (one per action dim).
+    - `squash`: continuous actions from a tanh-squashed Gaussian instead of a Gaussian with a
+      tanh-bounded mean.
+    - `min_log_std`, `max_log_std`: clamp of the learned log-std.
+    """
+
+    hidden: tuple[int, ...] = ()
+    activation: str = "relu"
+    log_std_init: float = -0.5
+    squash: bool = False
+    min_log_std: float = -5.0
+    max_log_std: float = 2.0
+
+    def validate(self, prefix: str = "model.options.head") -> None:
+        check_widths(self.hidden, f"{prefix}.hidden", allow_empty=True)
+        activation(self.activation, f"{prefix}.activation")
+        if not self.min_log_std <= self.log_std_init <= self.max_log_std:
+            raise ConfigError(f"{prefix}.log_std_init", "must lie in [min_log_std, max_log_std]")
+
+
+def head_config(options: dict | HeadConfig | None, prefix: str = "model.options.head") -> HeadConfig:
+    """A validated `HeadConfig` from a mapping (or one already built)."""
+    config = options if isinstance(options, HeadConfig) else build_options(HeadConfig, options or {}, prefix=prefix)
+    config.validate(prefix)
+    return config
+
+
+def _trunk(in_dim: int, config: HeadConfig) -> tuple[nn.Module, int]:
+    """The optional MLP before an output layer, and its output width."""
+    trunk = make_mlp(in_dim, config.hidden, activation(config.activation), last_activation=True)
+    return trunk, (config.hidden[-1] if config.hidden else in_dim)
+
+
+class SquashedNormal(Distribution):
+    """`a = low + (high - low) * (tanh(u) + 1) / 2` with `u ~ Normal(loc, scale)`, independent per dim.
+
+    Batch shape `loc.shape[:-1]`, event shape `[dim]`. `log_prob` is the change of variables
+    `log N(u) - sum_d log|da_d/du_d|` with `da/du = (high - low) / 2 * (1 - tanh(u)^2)`.
+    `entropy()` has no closed form; it is estimated from one reparameterized sample as
+    `H(u) + sum_d log|da_d/du_d|` (unbiased for `H(a) = H(u) + E[log|da/du|]`, and
+    differentiable in `loc` and `scale`).
+    """
+
+    arg_constraints = {"loc": constraints.real, "scale": constraints.positive}
+    has_rsample = True
+
+    def __init__(self, loc: Tensor, scale: Tensor, low: float, high: float, validate_args: bool | None = None) -> None:
+        self.base = Normal(loc, scale)
+        self.low, self.high = low, high
+        self.half_range = (high - low) / 2.0
+        super().__init__(loc.shape[:-1], loc.shape[-1:], validate_args=validate_args)
+
+    @property
+    def loc(self) -> Tensor:
+        return self.base.loc
+
+    @property
+    def scale(self) -> Tensor:
+        return self.base.scale
+
+    def _squash(self, u: Tensor) -> Tensor:
+        return self.low + self.half_range * (torch.tanh(u) + 1.0)
+
+    def _log_abs_det(self, u: Tensor) -> Tensor:
+        # log(1 - tanh(u)^2) = 2 * (log 2 - u - softplus(-2u)), stable for large |u|.
+        log_dtanh = 2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))
+        return (math.log(self.half_range) + log_dtanh).sum(-1)
+
+    def rsample(self, sample_shape: torch.Size = _SCALAR) -> Tensor:
+        return self._squash(self.base.rsample(sample_shape))
+
+    def sample(self, sample_shape: torch.Size = _SCALAR) -> Tensor:
+        with torch.no_grad():
+            return self.rsample(sample_shape)
+
+    def log_prob(self, value: Tensor) -> Tensor:
+        # Invert the squash; actions on the box's edge are pulled in by 1e-6 so atanh stays finite.
+        y = ((value - self.low) / self.half_range - 1.0).clamp(-1.0 + 1e-6, 1.0 - 1e-6)
+        u = torch.atanh(y)
+        return self.base.log_prob(u).sum(-1) - self._log_abs_det(u)
+
+    def entropy(self) -> Tensor:
+        u = self.base.rsample()
+        return self.base.entropy().sum(-1) + self._log_abs_det(u)
+
+    @property
+    def mode(self) -> Tensor:
+        return self._squash(self.base.loc)
+
+    @property
+    def mean(self) -> Tensor:  # the mean of the squashed variable has no closed form; the mode stands in
+        return self.mode
+
+
+class MultiCategorical(Distribution):
+    """Independent categoricals, one per component: batch shape `[B, N]`, event shape `[C]`.
+
+    `logits` is a list of C tensors `[B, N, nvec[c]]`; `log_prob(a [B, N, C])` and `entropy()`
+    sum over the components.
+    """
+
+    arg_constraints: dict = {}
+
+    def __init__(self, logits: list[Tensor], validate_args: bool | None = None) -> None:
+        self.parts = [Categorical(logits=chunk) for chunk in logits]
+        super().__init__(logits[0].shape[:-1], torch.Size([len(logits)]), validate_args=validate_args)
+
+    def sample(self, sample_shape: torch.Size = _SCALAR) -> Tensor:
+        return torch.stack([part.sample(sample_shape) for part in self.parts], dim=-1)
+
+    def log_prob(self, value: Tensor) -> Tensor:
+        return torch.stack([part.log_prob(value[..., c]) for c, part in enumerate(self.parts)], dim=-1).sum(-1)
+
+    def entropy(self) -> Tensor:
+        return torch.stack([part.entropy() for part in self.parts], dim=-1).sum(-1)
+
+    @property
+    def mode(self) -> Tensor:
+        return torch.stack([part.logits.argmax(dim=-1) for part in self.parts], dim=-1)
+
+
+class ActionHead(nn.Module):
+    """Base of the action heads: `forward(h [B, N, H], graph, node_h [V, H]) -> Distribution [B, N]`.
+
+    `graph` and `node_h` (the backbone's output for every node) are needed only by heads
+    with `needs_graph` (edge choice); the others use `h` alone.
+    """
+
+    needs_graph = False
+
+    def mode(self, dist: Distribution) -> Tensor:
+        """The deterministic action of `dist`."""
+        return dist.mode
+
+
+class CategoricalHead(ActionHead):
+    """`DiscreteActions(n)`: logits `[B, N, n]` -> `Categorical`; mode = argmax."""
+
+    def __init__(self, space: DiscreteActions, in_dim: int, config: HeadConfig) -> None:
+        super().__init__()
+        self.trunk, width = _trunk(in_dim, config)
+        self.out = nn.Linear(width, space.n)
+
+    def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
+        return Categorical(logits=self.out(self.trunk(h)))
+
+    def mode(self, dist: Distribution) -> Tensor:
+        return dist.logits.argmax(dim=-1)
+
+
+class GaussianHead(ActionHead):
+    """`ContinuousActions(dim, low, high)`: a Gaussian per robot with a learned, state-independent log-std.
+
+    Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box), samples
+    from `Independent(Normal(mean, std), 1)` may leave the box (the rollout clips what it sends
+    to the env, the log-prob is of the unclipped sample); mode = the mean. With `squash`: a
+    `SquashedNormal`, samples always inside the box; mode = the squashed mean.
+    """
+
+    def __init__(self, space: ContinuousActions, in_dim: int, config: HeadConfig) -> None:
+        super().__init__()
+        self.low, self.high, self.squash = float(space.low), float(space.high), config.squash
+        self.min_log_std, self.max_log_std = config.min_log_std, config.max_log_std
+        self.trunk, width = _trunk(in_dim, config)
+        self.out = nn.Linear(width, space.dim)
+        self.log_std = nn.Parameter(torch.full((space.dim,), float(config.log_std_init)))
+
+    def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
+        z = self.out(self.trunk(h))
+        std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(z)
+        if self.squash:
+            return SquashedNormal(z, std, self.low, self.high)
+        mean = self.low + (self.high - self.low) * (torch.tanh(z) + 1.0) / 2.0
+        return Independent(Normal(mean, std), 1)
+
+    def mode(self, dist: Distribution) -> Tensor:
+        return dist.mode if self.squash else dist.mean
+
+
+class MultiCategoricalHead(ActionHead):
+    """`MultiDiscreteActions(nvec)`: `sum(nvec)` logits split per component -> `MultiCategorical`."""
+
+    def __init__(self, space: MultiDiscreteActions, in_dim: int, config: HeadConfig) -> None:
+        super().__init__()
+        self.nvec = tuple(int(n) for n in space.nvec)
+        self.trunk, width = _trunk(in_dim, config)
+        self.out = nn.Linear(width, sum(self.nvec))
+
+    def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
+        return MultiCategorical(list(self.out(self.trunk(h)).split(self.nvec, dim=-1)))
+
+
+def candidate_table(graph: GraphBatch, max_candidates: int) -> Tensor:
+    """`[B, N, K]` edge ids of each robot's candidate edges in edge order, -1 where padded.
+
+    A candidate is an edge with `graph.candidate` set whose target is a robot node. Raises
+    ValueError when a robot has more than `max_candidates` (nothing is dropped silently).
+    """
+    if graph.candidate is None:
+        raise ValueError("edge-choice actions need GraphBatch.candidate (an [E] bool flag of candidate edges)")
+    b, n = graph.agent_index.shape
+    device = graph.edge_index.device
+    slot_of_node = torch.full((graph.num_nodes,), -1, dtype=torch.long, device=device)
+    slot_of_node[graph.agent_index.reshape(-1)] = torch.arange(b * n, device=device)
+    edge_ids = graph.candidate.nonzero().flatten()
+    slot = slot_of_node[graph.edge_index[1, edge_ids]]
+    edge_ids, slot = edge_ids[slot >= 0], slot[slot >= 0]
+    # Rank of each candidate among its robot's: sort by robot (stable keeps edge order).
+    slot, order = torch.sort(slot, stable=True)
+    edge_ids = edge_ids[order]
+    counts = torch.bincount(slot, minlength=b * n)
+    if counts.numel() and int(counts.max()) > max_candidates:
+        raise ValueError(f"a robot has {int(counts.max())} candidate edges, more than max_candidates={max_candidates}")
+    first = torch.cumsum(counts, 0) - counts
+    rank = torch.arange(slot.numel(), device=device) - first[slot]
+    table = torch.full((b * n, max_candidates), -1, dtype=torch.long, device=device)
+    table[slot, rank] = edge_ids
+    return table.view(b, n, max_candidates)
+
+
+class EdgeChoiceHead(ActionHead):
+    """`EdgeChoiceActions(K)`: a score per candidate edge, softmax over each robot's candidates.
+
+    Score of edge (s -> t): `MLP([node_h[s], node_h[t], edge_attr])`; logits `[B, N, K]` hold the
+    scores in candidate order and -inf in the padding. A robot without candidates gets one
+    dummy choice (logit 0 in slot 0): its action is 0, with log-prob 0 and entropy 0.
+    """
+
+    needs_graph = True
+
+    def __init__(self, space: EdgeChoiceActions, in_dim: int, config: HeadConfig, edge_dim: int = 0) -> None:
+        super().__init__()
+        self.max_candidates = int(space.max_candidates)
+        self.edge_dim = edge_dim
+        self.trunk, width = _trunk(2 * in_dim + edge_dim, config)
+        self.out = nn.Linear(width, 1)
+
+    def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
+        if graph is None or node_h is None:
+            raise ValueError("EdgeChoiceHead needs the graph and the node embeddings")
+        table = candidate_table(graph, self.max_candidates)
+        valid = table >= 0
+        ids = table.clamp_min(0)
+        src, dst = graph.edge_index[0, ids], graph.edge_index[1, ids]
+        parts = [node_h[src], node_h[dst]]
+        if self.edge_dim:
+            parts.append(graph.edge_attr[ids])
+        scores = self.out(self.trunk(torch.cat(parts, dim=-1))).squeeze(-1)
+        empty = ~valid.any(dim=-1, keepdim=True)
+        valid = valid | (empty & (torch.arange(self.max_candidates, device=ids.device) == 0))
+        scores = torch.where(empty, torch.zeros_like(scores), scores)
+        return Categorical(logits=scores.masked_fill(~valid, float("-inf")))
+
+    def mode(self, dist: Distribution) -> Tensor:
+        return dist.logits.argmax(dim=-1)
+
+
+def build_head(
+    action_space: ActionSpace, in_dim: int, options: dict | HeadConfig | None, edge_dim: int = 0
+) -> ActionHead:
+    """The action head for `action_space` over features of width `in_dim` (`edge_dim`: edge choice only)."""
+    config = head_config(options)
+    if isinstance(action_space, DiscreteActions):
+        return CategoricalHead(action_space, in_dim, config)
+    if isinstance(action_space, ContinuousActions):
+        if not action_space.high > action_space.low:
+            raise ConfigError("action_space", f"needs high > low, got [{action_space.low}, {action_space.high}]")
+        return GaussianHead(action_space, in_dim, config)
+    if isinstance(action_space, MultiDiscreteActions):
+        if not action_space.nvec or min(action_space.nvec) < 1:
+            raise ConfigError("action_space", f"needs nvec of counts >= 1, got {action_space.nvec}")
+        return MultiCategoricalHead(action_space, in_dim, config)
+    if isinstance(action_space, EdgeChoiceActions):
+        return EdgeChoiceHead(action_space, in_dim, config, edge_dim=edge_dim)
+    raise ConfigError("action_space", f"no head for {type(action_space).__name__}")
+
+
+class ValueHead(nn.Module):
+    """Per-robot values: `[B, N, H] -> [B, N]`."""
+
+    def __init__(self, in_dim: int, hidden: tuple[int, ...] = (64,), act: str = "tanh") -> None:
+        super().__init__()
+        self.trunk = make_mlp(in_dim, hidden, activation(act), last_activation=True)
+        self.out = nn.Linear(hidden[-1] if hidden else in_dim, 1)
+
+    def forward(self, h: Tensor) -> Tensor:
+        return self.out(self.trunk(h)).squeeze(-1)
+
+
+class TeamContextValueHead(nn.Module):
+    """Centralized per-robot values from an agent-specific global state: each robot's embedding
+    next to the team's mean-pooled embedding, `[B, N, H] -> [B, N, 2H] -> [B, N]`."""
+
+    def __init__(self, in_dim: int, hidden: tuple[int, ...] = (64,), act: str = "tanh") -> None:
+        super().__init__()
+        self.value = ValueHead(2 * in_dim, hidden, act)
+
+    def forward(self, h: Tensor) -> Tensor:
+        return self.value(torch.cat([h, h.mean(dim=1, keepdim=True).expand_as(h)], dim=-1))
+
+
+class PooledValueHead(nn.Module):
+    """Team value: mean-pool the robots' embeddings `[B, N, H] -> [B, H]`, then an MLP -> `[B]`."""
+
+    def __init__(self, in_dim: int, hidden: tuple[int, ...] = (64,), act: str = "tanh") -> None:
+        super().__init__()
+        self.value = ValueHead(in_dim, hidden, act)
+
+    def forward(self, h: Tensor) -> Tensor:
+        return self.value(h.mean(dim=1))
