@@ -1,0 +1,381 @@
+"""Imitation learners over graph policies: behaviour cloning (`bc`) and DAgger (`dagger`).
+
+Both train a policy with `distribution(graph) -> Distribution` (batch shape `[B, N]`) and
+`act(graph, deterministic) -> actions` (e.g. `swarmgnn.models.actor_critic.ActorCritic`) to
+reproduce an expert's actions. The loss (`imitation_loss`) is the negative log-probability of
+the expert's action for discrete, multi-discrete and edge-choice actions, and the mean squared
+error between the policy's deterministic action and the expert's for continuous actions.
+
+Counting follows DQN: `transitions` counts environment transitions (one batched step of B
+environments = B); `expert_labels` counts the expert-labelled states the learner has been
+given (a BC dataset's rows, or the states DAgger labelled).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+from torch.distributions import Distribution
+
+from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
+from swarmgnn.core.env import Expert, Observation, TeamEnv
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.graph import GraphBatch
+from swarmgnn.core.spaces import ActionSpace, ContinuousActions
+
+OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
+MIXTURES = ("env", "robot")
+LEARNER_ACTIONS = ("mode", "sample")
+
+
+class GraphPolicy(Protocol):
+    """What the imitation learners train (an `nn.Module`)."""
+
+    def distribution(self, graph: GraphBatch) -> Distribution: ...
+
+    def act(self, graph: GraphBatch, deterministic: bool = False) -> Tensor: ...
+
+
+def imitation_loss(
+    policy: GraphPolicy, graph: GraphBatch, expert_actions: Tensor, action_space: ActionSpace
+) -> tuple[Tensor, dict[str, float]]:
+    """Loss of `policy` against `expert_actions` (`[M, N]` or `[M, N, A]`) on `graph` (M graphs).
+
+    Returns the scalar loss and diagnostics: `accuracy` (share of robots whose deterministic
+    action equals the expert's; not for continuous actions) or `mse`.
+    """
+    if isinstance(action_space, ContinuousActions):
+        predicted = policy.act(graph, deterministic=True)
+        loss = F.mse_loss(predicted, expert_actions.to(predicted.dtype))
+        return loss, {"mse": float(loss.detach())}
+    dist = policy.distribution(graph)
+    loss = -dist.log_prob(expert_actions).mean()
+    with torch.no_grad():
+        predicted = dist.mode  # the argmax for the categorical distributions (no second forward pass)
+        same = predicted == expert_actions
+        if same.dim() > 2:  # multi-discrete: every component right
+            same = same.all(dim=-1)
+        accuracy = float(same.float().mean())
+    return loss, {"accuracy": accuracy}
+
+
+def beta_schedule(rounds: int, start: float, decay: float, floor: float) -> float:
+    """DAgger's expert probability after `rounds` finished rounds: `max(floor, start * decay ** rounds)`."""
+    return max(floor, start * decay**rounds)
+
+
+def _check_common(config: BCConfig | DAggerConfig) -> None:
+    for name in ("batch_size",):
+        if getattr(config, name) < 1:
+            raise ConfigError(f"learner.{name}", f"must be >= 1, got {getattr(config, name)}")
+    if config.lr <= 0:
+        raise ConfigError("learner.lr", f"must be > 0, got {config.lr}")
+    if config.grad_clip <= 0:
+        raise ConfigError("learner.grad_clip", f"must be > 0, got {config.grad_clip}")
+    if config.optimizer not in OPTIMIZERS:
+        raise ConfigError("learner.optimizer", f"unknown {config.optimizer!r}; allowed: {', '.join(OPTIMIZERS)}")
+    if config.learner_action not in LEARNER_ACTIONS:
+        raise ConfigError(
+            "learner.learner_action", f"unknown {config.learner_action!r}; allowed: {', '.join(LEARNER_ACTIONS)}"
+        )
+
+
+class _Imitation:
+    """What BC and DAgger share: the optimizer, gradient steps on a `LabelBuffer`, acting, counters."""
+
+    log_keys: tuple[str, ...] = ("expert_labels", "accuracy", "mse", "beta")  # logged by the training loop
+
+    def __init__(self, env: TeamEnv, policy: nn.Module, config: BCConfig | DAggerConfig, capacity: int) -> None:
+        self.env = env
+        self.policy = policy
+        self.config = config
+        self.optimizer = OPTIMIZERS[config.optimizer](policy.parameters(), lr=config.lr)
+        self.buffer = LabelBuffer(capacity, env.device)
+        self.generator = torch.Generator()
+        self.transitions = 0
+        self.updates = 0
+        self.expert_labels = 0
+        self.obs: Observation | None = None
+
+    @property
+    def policy_net(self) -> nn.Module:
+        return self.policy
+
+    def start(self, seed: int) -> None:
+        self.generator.manual_seed(seed)
+        self.obs = self.env.reset(seed=seed)
+
+    @torch.no_grad()
+    def policy_actions(self, obs: Observation) -> Tensor:
+        """The learner's own actions `[B, N, ...]` (mode or sample), clipped to the box if continuous."""
+        actions = self.policy.act(self.env.graph_builder(obs), deterministic=self.config.learner_action == "mode")
+        space = self.env.action_space
+        if isinstance(space, ContinuousActions):
+            actions = actions.clamp(space.low, space.high)
+        return actions
+
+    def train_steps(self, steps: int) -> dict[str, float]:
+        """`steps` Adam steps on minibatches of the buffer; mean loss and diagnostics."""
+        totals: dict[str, float] = {}
+        for _ in range(steps):
+            obs, actions = self.buffer.sample(self.config.batch_size, self.generator)
+            loss, extra = imitation_loss(self.policy, self.env.graph_builder(obs), actions, self.env.action_space)
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.policy.parameters(), self.config.grad_clip)
+            self.optimizer.step()
+            self.updates += 1
+            for key, value in {"loss": float(loss.detach()), **extra}.items():
+                totals[key] = totals.get(key, 0.0) + value
+        return {key: value / steps for key, value in totals.items()} if steps else {}
+
+    def _episodes(self, result: object, stats: dict[str, object]) -> None:
+        done = result.done  # type: ignore[attr-defined]
+        if bool(done.any()):
+            stats["episodes"] = {k: v[done] for k, v in result.info.items() if k != "team_reward"}  # type: ignore[attr-defined]
+
+    def _common_state(self) -> dict[str, object]:
+        return {
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "generator": self.generator.get_state(),
+            "counters": {"transitions": self.transitions, "updates": self.updates, "expert_labels": self.expert_labels},
+        }
+
+    def _load_common(self, state: dict[str, object]) -> None:
+        self.policy.load_state_dict(state["policy"])  # type: ignore[arg-type]
+        self.optimizer.load_state_dict(state["optimizer"])  # type: ignore[arg-type]
+        self.buffer.load_state_dict(state["buffer"])  # type: ignore[arg-type]
+        self.generator.set_state(state["generator"])  # type: ignore[arg-type]
+        counters = state["counters"]
+        self.transitions = int(counters["transitions"])  # type: ignore[index]
+        self.updates = int(counters["updates"])  # type: ignore[index]
+        self.expert_labels = int(counters["expert_labels"])  # type: ignore[index]
+
+
+# --- behaviour cloning -------------------------------------------------------------------
+
+
+@dataclass
+class BCConfig:
+    """Behaviour-cloning settings.
+
+    - `dataset`: a file written by `swarmgnn record-expert`; when null, `record_transitions`
+      states are recorded at `start` from the expert named by `expert` (the wiring builds it).
+    - Each `iterate()` runs `updates_per_step` gradient steps on minibatches of `batch_size`
+      dataset rows, then one batched env step of the policy's own actions (`learner_action`:
+      its mode or a sample), so training logs the cloned policy's episode returns.
+    """
+
+    dataset: str | None = None
+    expert: str | None = None
+    record_transitions: int = 10_000
+    batch_size: int = 256
+    lr: float = 1e-3
+    optimizer: str = "adam"
+    grad_clip: float = 10.0
+    updates_per_step: int = 4
+    learner_action: str = "mode"
+
+    def validate(self, needs_source: bool = True) -> None:
+        """`needs_source`: a dataset file or an expert name must be set (not when a dataset object is given)."""
+        _check_common(self)
+        if needs_source and self.dataset is None and self.expert is None:
+            raise ConfigError("learner.dataset", "give a dataset file, or an expert to record one with (expert)")
+        if self.record_transitions < 1:
+            raise ConfigError("learner.record_transitions", f"must be >= 1, got {self.record_transitions}")
+        if self.updates_per_step < 0:
+            raise ConfigError("learner.updates_per_step", f"must be >= 0, got {self.updates_per_step}")
+
+
+class BC(_Imitation):
+    """Behaviour cloning from a dataset of expert-labelled states.
+
+    Args:
+        env: the task (its graph builder rebuilds graphs from stored observations; its steps
+            monitor the policy).
+        policy: a `GraphPolicy` module.
+        expert: needed only when no dataset file is given (the dataset is recorded at `start`).
+        dataset: an `ExpertDataset` to use instead of the config's file (e.g. from tests).
+    """
+
+    def __init__(
+        self,
+        env: TeamEnv,
+        policy: nn.Module,
+        config: BCConfig,
+        expert: Expert | None = None,
+        dataset: ExpertDataset | None = None,
+    ) -> None:
+        config.validate(needs_source=dataset is None)
+        if dataset is None and config.dataset is not None:
+            dataset = ExpertDataset.load(config.dataset, field="learner.options.dataset")
+        if dataset is None and expert is None:
+            raise ConfigError("learner.options.expert", "no dataset and no expert object was given to BC")
+        self.dataset = dataset
+        self.expert = expert
+        size = len(dataset) if dataset is not None else config.record_transitions
+        super().__init__(env, policy, config, capacity=size)
+        if dataset is not None:
+            self._fill(dataset)
+
+    def _fill(self, dataset: ExpertDataset) -> None:
+        if len(dataset) == 0:
+            raise ConfigError("learner.options.dataset", "the dataset is empty")
+        probe = self.env.reset(seed=0)
+        if set(dataset.obs) != set(probe) or any(dataset.obs[k].shape[1:] != probe[k].shape[1:] for k in probe):
+            shapes = {k: tuple(v.shape[1:]) for k, v in dataset.obs.items()}
+            wanted = {k: tuple(v.shape[1:]) for k, v in probe.items()}
+            raise ConfigError("learner.options.dataset", f"observations {shapes} do not match the task's {wanted}")
+        self.buffer.add_dataset(dataset)
+        self.expert_labels = len(dataset)
+
+    def start(self, seed: int) -> None:
+        if len(self.buffer) == 0:  # not from a file, not resumed: record now
+            assert self.expert is not None
+            self.dataset = record_expert(self.env, self.expert, self.config.record_transitions, seed)
+            self._fill(self.dataset)
+        super().start(seed)
+
+    def iterate(self) -> dict[str, object]:
+        if self.obs is None:
+            raise RuntimeError("call start(seed) first")
+        stats: dict[str, object] = dict(self.train_steps(self.config.updates_per_step))
+        result = self.env.step(self.policy_actions(self.obs))
+        self.obs = result.obs
+        self.transitions += self.env.num_envs
+        stats["expert_labels"] = self.expert_labels
+        self._episodes(result, stats)
+        return stats
+
+    def state_dict(self) -> dict[str, object]:
+        return self._common_state()
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self._load_common(state)
+
+
+# --- DAgger --------------------------------------------------------------------------------
+
+
+@dataclass
+class DAggerConfig:
+    """DAgger settings (CoRL'19 values where it gives them).
+
+    - Mixture policy: at every step, each environment (`mixture: env`) or each robot
+      (`mixture: robot`) takes the expert's action with probability beta, else the learner's
+      (`learner_action`: its mode or a sample).
+    - beta = `max(beta_min, beta_start * beta_decay ** rounds)`: 1 -> 0.5 by x0.993 per round
+      in the paper (`beta_decay: 0.993`, `beta_min: 0.5`).
+    - Every visited state is labelled with the expert's action and aggregated into a FIFO
+      buffer of `buffer_size` single-environment states (10k in the paper).
+    - A round is `round_steps` batched env steps (0: one episode, `max_steps` steps, of all B
+      environments); after each, `updates_per_round` gradient steps on minibatches of
+      `batch_size` (200 Adam steps of batch 20 at lr 5e-5 in the paper).
+    - `expert`: the expert's registered name (the wiring builds the object).
+    """
+
+    expert: str | None = None
+    beta_start: float = 1.0
+    beta_decay: float = 0.993
+    beta_min: float = 0.5
+    mixture: str = "env"
+    learner_action: str = "mode"
+    buffer_size: int = 10_000
+    round_steps: int = 0
+    updates_per_round: int = 200
+    batch_size: int = 256
+    lr: float = 5e-5
+    optimizer: str = "adam"
+    grad_clip: float = 10.0
+
+    def validate(self) -> None:
+        _check_common(self)
+        for name in ("beta_start", "beta_decay", "beta_min"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ConfigError(f"learner.{name}", f"must be in [0, 1], got {getattr(self, name)}")
+        if self.beta_min > self.beta_start:
+            raise ConfigError("learner.beta_min", f"must be <= beta_start ({self.beta_start}), got {self.beta_min}")
+        if self.mixture not in MIXTURES:
+            raise ConfigError("learner.mixture", f"unknown {self.mixture!r}; allowed: {', '.join(MIXTURES)}")
+        if self.buffer_size < 1:
+            raise ConfigError("learner.buffer_size", f"must be >= 1, got {self.buffer_size}")
+        if self.round_steps < 0:
+            raise ConfigError("learner.round_steps", f"must be >= 0 (0: one episode), got {self.round_steps}")
+        if self.updates_per_round < 0:
+            raise ConfigError("learner.updates_per_round", f"must be >= 0, got {self.updates_per_round}")
+
+
+class DAgger(_Imitation):
+    """DAgger: roll out a beta-mixture of expert and learner, label every state with the expert.
+
+    `iterate()` is one batched env step (B transitions, B expert labels); the step that ends a
+    round also runs the round's gradient steps and decays beta. Episode statistics are those of
+    the mixture policy that acted (use validation for the learner alone).
+
+    Args:
+        expert: object with `act(state) -> actions` (required).
+    """
+
+    def __init__(self, env: TeamEnv, policy: nn.Module, config: DAggerConfig, expert: Expert | None = None) -> None:
+        config.validate()
+        if expert is None:
+            raise ConfigError("learner.options.expert", "DAgger needs an expert object (name one in learner.expert)")
+        super().__init__(env, policy, config, capacity=config.buffer_size)
+        self.expert = expert
+        self.rounds = 0
+        self.round_step = 0
+        self.round_length = config.round_steps or env.max_steps
+
+    @property
+    def beta(self) -> float:
+        cfg = self.config
+        return beta_schedule(self.rounds, cfg.beta_start, cfg.beta_decay, cfg.beta_min)
+
+    def mixture_actions(self, obs: Observation, expert_actions: Tensor, beta: float) -> Tensor:
+        """The expert's action with probability beta per environment or per robot, else the learner's."""
+        b, n = expert_actions.shape[:2]
+        shape = (b, 1) if self.config.mixture == "env" else (b, n)
+        use_expert = (torch.rand(shape, generator=self.generator) < beta).to(expert_actions.device).expand(b, n)
+        if beta >= 1.0:
+            return expert_actions
+        learner = self.policy_actions(obs)
+        while use_expert.dim() < expert_actions.dim():
+            use_expert = use_expert.unsqueeze(-1)
+        return torch.where(use_expert, expert_actions, learner.to(expert_actions.dtype))
+
+    def iterate(self) -> dict[str, object]:
+        if self.obs is None:
+            raise RuntimeError("call start(seed) first")
+        beta = self.beta
+        with torch.no_grad():
+            labels = self.expert.act(self.env.state())
+        actions = self.mixture_actions(self.obs, labels, beta)
+        self.buffer.add(self.obs, labels)
+        self.expert_labels += self.env.num_envs
+        result = self.env.step(actions)
+        self.obs = result.obs
+        self.transitions += self.env.num_envs
+        self.round_step += 1
+
+        stats: dict[str, object] = {"beta": beta}
+        if self.round_step >= self.round_length:
+            stats.update(self.train_steps(self.config.updates_per_round))
+            self.rounds += 1
+            self.round_step = 0
+        stats["expert_labels"] = self.expert_labels
+        self._episodes(result, stats)
+        return stats
+
+    def state_dict(self) -> dict[str, object]:
+        return {**self._common_state(), "rounds": self.rounds, "round_step": self.round_step}
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self._load_common(state)
+        self.rounds = int(state["rounds"])  # type: ignore[arg-type]
+        self.round_step = int(state["round_step"])  # type: ignore[arg-type]

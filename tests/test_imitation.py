@@ -1,0 +1,363 @@
+"""Imitation learners: DAgger's beta schedule and FIFO buffer, expert datasets, BC matching a
+scripted expert, DAgger's labels, the potential-field expert, option errors."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import Tensor
+
+from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
+from swarmgnn.algos.imitation import BC, BCConfig, DAgger, DAggerConfig, beta_schedule, imitation_loss
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.spaces import ContinuousActions, DiscreteActions
+from swarmgnn.envs import TASKS, make_task
+from swarmgnn.experiment.config import config_from_dict
+from swarmgnn.experts import EXPERTS, GoalSeekingExpert
+from swarmgnn.experts.potential_field import PotentialFieldExpert
+from swarmgnn.models.actor_critic import build_actor_critic
+
+MLP_POLICY = {"actor": {"backbone": "mlp", "hidden": [64, 64]}, "critic": "shared"}
+
+
+def small_t1(num_envs: int = 8, n_agents: int = 3, max_steps: int = 20, seed: int = 0):
+    return make_task("go_to_position", num_envs=num_envs, n_agents=n_agents, max_steps=max_steps, seed=seed)
+
+
+def policy_for(env, options: dict | None = None) -> torch.nn.Module:
+    b = env.graph_builder
+    return build_actor_critic(env.action_space, b.node_dim, b.edge_dim, options or MLP_POLICY)
+
+
+class ConstantExpert:
+    """Always the same grid action (so its labels are recognizable)."""
+
+    def __init__(self, action: int) -> None:
+        self.action = action
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        b, n, _ = state["pos"].shape
+        return torch.full((b, n), self.action, dtype=torch.long)
+
+
+# --- DAgger's schedule and buffer --------------------------------------------------------
+
+
+def test_beta_schedule_decays_by_the_factor_to_the_floor() -> None:
+    assert beta_schedule(0, 1.0, 0.993, 0.5) == 1.0
+    assert beta_schedule(10, 1.0, 0.993, 0.5) == pytest.approx(0.993**10)
+    assert beta_schedule(99, 1.0, 0.993, 0.5) == 0.5  # 0.993**99 = 0.4989 < 0.5
+    assert beta_schedule(98, 1.0, 0.993, 0.5) == pytest.approx(0.993**98)
+    assert beta_schedule(3, 1.0, 0.5, 0.2) == 0.2
+
+
+def test_dagger_beta_decays_once_per_round() -> None:
+    env = small_t1(num_envs=2, max_steps=5)
+    config = DAggerConfig(beta_decay=0.5, beta_min=0.2, round_steps=3, updates_per_round=1, batch_size=4)
+    dagger = DAgger(env, policy_for(env), config, expert=GoalSeekingExpert(env.action_space))
+    dagger.start(0)
+    betas = [dagger.iterate()["beta"] for _ in range(12)]
+    assert betas == [1.0] * 3 + [0.5] * 3 + [0.25] * 3 + [0.2] * 3
+    assert dagger.rounds == 4 and dagger.updates == 4
+    # Default round: one episode of every environment (max_steps batched steps).
+    assert DAgger(env, policy_for(env), DAggerConfig(), expert=ConstantExpert(0)).round_length == 5
+
+
+def test_label_buffer_is_a_bounded_fifo() -> None:
+    buffer = LabelBuffer(capacity=10)
+    added = []
+    for start in range(0, 37, 4):  # batches of 4 rows, row id in the observation and the label
+        ids = torch.arange(start, start + 4)
+        buffer.add({"x": ids.float().unsqueeze(-1)}, ids.unsqueeze(-1))
+        added.extend(ids.tolist())
+        assert len(buffer) == min(len(added), 10) <= buffer.capacity
+        held = sorted(buffer.storage["actions"][: len(buffer), 0].tolist())
+        assert held == sorted(added[-10:])  # the newest rows, oldest overwritten first
+    buffer.add({"x": torch.arange(100, 125).float().unsqueeze(-1)}, torch.arange(100, 125).unsqueeze(-1))
+    assert len(buffer) == 10
+    assert sorted(buffer.storage["actions"][:, 0].tolist()) == list(range(115, 125))
+    obs, actions = buffer.sample(64)
+    assert torch.equal(obs["x"].long(), actions)  # rows stay together
+
+
+# --- datasets --------------------------------------------------------------------------
+
+
+def test_record_expert_and_save_load_round_trip(tmp_path) -> None:
+    env = small_t1(num_envs=4, max_steps=5)
+    dataset = record_expert(env, GoalSeekingExpert(env.action_space), transitions=30, seed=3)
+    assert len(dataset) == 30
+    assert dataset.actions.shape == (30, 3) and dataset.actions.dtype == torch.long
+    assert set(dataset.obs) == {"agent_x", "agent_pos"} and dataset.obs["agent_x"].shape[0] == 30
+    # 8 steps of 4 envs with 5-step episodes: each env's rows change episode id at step 5.
+    assert torch.equal(dataset.episode[:20], torch.arange(4).repeat(5))
+    assert set(dataset.episode[20:].tolist()) == {4, 5, 6, 7}
+    assert dataset.returns.shape == (4,)
+
+    path = tmp_path / "data" / "expert.pt"
+    dataset.save(path)
+    raw = torch.load(path, weights_only=True)
+    assert raw["format"] == "swarmgnn-expert-dataset/1"
+    loaded = ExpertDataset.load(path)
+    assert torch.equal(loaded.actions, dataset.actions) and torch.equal(loaded.episode, dataset.episode)
+    assert torch.equal(loaded.returns, dataset.returns)
+    for key, value in dataset.obs.items():
+        assert torch.equal(loaded.obs[key], value)
+
+    train, held = dataset.split_episodes(0.25, seed=0)
+    assert len(train) + len(held) == 30
+    assert not set(train.episode.tolist()) & set(held.episode.tolist())
+
+
+def test_dataset_errors_name_the_field(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="no such dataset file"):
+        ExpertDataset.load(tmp_path / "missing.pt", field="learner.options.dataset")
+    torch.save({"something": torch.zeros(2)}, tmp_path / "other.pt")
+    with pytest.raises(ConfigError, match="not a swarmgnn expert dataset"):
+        ExpertDataset.load(tmp_path / "other.pt")
+    # A dataset of another task's observations does not fit.
+    env = small_t1(num_envs=2, max_steps=5)
+    other = make_task("obstacle_avoidance", num_envs=2, n_agents=3, max_steps=5, seed=0)
+    wrong = record_expert(other, GoalSeekingExpert(other.action_space), transitions=10, seed=0)
+    with pytest.raises(ConfigError, match="do not match"):
+        BC(env, policy_for(env), BCConfig(), dataset=wrong)
+
+
+# --- behaviour cloning -------------------------------------------------------------------
+
+
+def test_bc_matches_the_goal_seeking_expert_on_held_out_states() -> None:
+    torch.manual_seed(0)
+    env = small_t1(num_envs=16, max_steps=40)
+    expert = GoalSeekingExpert(env.action_space)
+    dataset = record_expert(env, expert, transitions=3200, seed=1)
+    train, held = dataset.split_episodes(0.2, seed=0)
+    policy = policy_for(env)
+    bc = BC(env, policy, BCConfig(batch_size=128, lr=3e-3, updates_per_step=40), dataset=train)
+    assert bc.expert_labels == len(train)
+    bc.start(2)
+    for _ in range(20):
+        stats = bc.iterate()
+    assert bc.updates == 800 and bc.transitions == 20 * 16
+    with torch.no_grad():
+        predicted = policy.act(env.graph_builder(held.obs), deterministic=True)
+    accuracy = float((predicted == held.actions).float().mean())
+    assert accuracy > 0.85, accuracy
+    assert stats["loss"] < 0.6
+
+    # On the same fresh episodes, the clone's return is close to the expert's.
+    def mean_return(act) -> float:
+        obs = env.reset(seed=7)
+        for _ in range(env.max_steps):
+            result = env.step(act(obs))
+            obs = result.obs
+        return float(result.info["episode_return"].mean())
+
+    cloned = mean_return(bc.policy_actions)
+    original = mean_return(lambda obs: expert.act(env.state()))
+    assert cloned > 0.85 * original, (cloned, original)
+
+
+def test_bc_records_its_dataset_from_the_expert_when_no_file_is_given() -> None:
+    env = small_t1(num_envs=4, max_steps=5)
+    bc = BC(
+        env,
+        policy_for(env),
+        BCConfig(expert="goal_seeking", record_transitions=40, updates_per_step=1),
+        expert=ConstantExpert(7),
+    )
+    bc.start(0)
+    assert bc.expert_labels == 40 and len(bc.buffer) == 40
+    assert bool((bc.buffer.storage["actions"] == 7).all())
+    stats = bc.iterate()
+    assert stats["expert_labels"] == 40 and "loss" in stats
+
+
+# --- DAgger ------------------------------------------------------------------------------
+
+
+def test_dagger_labels_come_from_the_expert_while_the_learner_acts() -> None:
+    torch.manual_seed(0)
+    env = small_t1(num_envs=4, max_steps=6)
+    policy = policy_for(env)
+    config = DAggerConfig(beta_start=0.0, beta_decay=1.0, beta_min=0.0, updates_per_round=0, buffer_size=1000)
+    dagger = DAgger(env, policy, config, expert=ConstantExpert(8))
+    taken: list[Tensor] = []
+    wanted: list[Tensor] = []
+    step = env.step
+
+    def recording_step(actions: Tensor):
+        taken.append(actions.clone())
+        return step(actions)
+
+    env.step = recording_step  # type: ignore[method-assign]
+    dagger.start(0)
+    for _ in range(12):
+        wanted.append(dagger.policy_actions(dagger.obs))
+        dagger.iterate()
+    assert dagger.expert_labels == dagger.transitions == 48 and len(dagger.buffer) == 48
+    assert bool((dagger.buffer.storage["actions"][:48] == 8).all())  # every label is the expert's
+    assert all(torch.equal(a, w) for a, w in zip(taken, wanted, strict=True))  # the learner acted
+    assert not all(bool((a == 8).all()) for a in taken)
+
+
+def test_dagger_mixture_per_robot_and_per_env() -> None:
+    env = small_t1(num_envs=64, n_agents=4, max_steps=6)
+    dagger = DAgger(env, policy_for(env), DAggerConfig(mixture="robot"), expert=ConstantExpert(8))
+    dagger.start(0)
+    expert = torch.full((64, 4), 8)
+    learner = dagger.policy_actions(dagger.obs)
+    mixed = dagger.mixture_actions(dagger.obs, expert, beta=0.5)
+    from_expert = (mixed == 8) & (learner != 8)
+    from_learner = (mixed == learner) & (learner != 8)
+    assert bool((from_expert | from_learner | (learner == 8)).all())
+    assert 0.3 < float(from_expert.float().sum() / (learner != 8).float().sum()) < 0.7
+    dagger.config.mixture = "env"
+    mixed = dagger.mixture_actions(dagger.obs, expert, beta=0.5)
+    per_env = (mixed == 8).all(dim=1) | (mixed == learner).all(dim=1)
+    assert bool(per_env.all())
+
+
+def test_dagger_state_dict_round_trip() -> None:
+    env = small_t1(num_envs=2, max_steps=4)
+    config = DAggerConfig(round_steps=2, updates_per_round=2, batch_size=4)
+    dagger = DAgger(env, policy_for(env), config, expert=ConstantExpert(1))
+    dagger.start(0)
+    for _ in range(5):
+        dagger.iterate()
+    other = DAgger(env, policy_for(env), config, expert=ConstantExpert(1))
+    other.load_state_dict(dagger.state_dict())
+    assert (other.rounds, other.round_step, other.updates, other.expert_labels) == (2, 1, 4, 10)
+    assert other.beta == dagger.beta and len(other.buffer) == 10
+
+
+# --- continuous actions ----------------------------------------------------------------
+
+
+def test_continuous_loss_is_the_mse_of_the_deterministic_action() -> None:
+    torch.manual_seed(0)
+    env = small_t1(num_envs=4, max_steps=5)
+    space = ContinuousActions(2, -1.0, 1.0)
+    b = env.graph_builder
+    policy = build_actor_critic(space, b.node_dim, b.edge_dim, MLP_POLICY)
+    graph = b(env.reset(seed=0))
+    target = torch.rand(4, 3, 2) * 2 - 1
+    loss, extra = imitation_loss(policy, graph, target, space)
+    assert loss.item() == pytest.approx(((policy.act(graph, True) - target) ** 2).mean().item(), rel=1e-5)
+    assert "mse" in extra
+    first = loss.item()
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-2)
+    for _ in range(100):
+        loss, _ = imitation_loss(policy, graph, target, space)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert loss.item() < 0.25 * first, (first, loss.item())
+
+
+@pytest.mark.skipif("point_flocking" not in TASKS or "flocking_central" not in EXPERTS, reason="no point flocking")
+def test_dagger_runs_on_continuous_point_flocking() -> None:
+    env = make_task("point_flocking", num_envs=4, n_agents=5, max_steps=8, seed=0)
+    assert isinstance(env.action_space, ContinuousActions)
+    b = env.graph_builder
+    policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, MLP_POLICY)
+    expert = EXPERTS.get("flocking_central")(env.action_space)
+    dagger = DAgger(
+        env,
+        policy,
+        DAggerConfig(beta_decay=0.5, beta_min=0.0, round_steps=4, updates_per_round=3, batch_size=8),
+        expert=expert,
+    )
+    dagger.start(0)
+    stats = [dagger.iterate() for _ in range(8)]
+    assert dagger.rounds == 2 and "mse" in stats[3] and torch.isfinite(torch.tensor(stats[7]["loss"]))
+    assert dagger.buffer.storage["actions"].shape[1:] == (5, env.action_space.dim)
+
+
+# --- the expert ----------------------------------------------------------------------------
+
+
+def test_potential_field_expert_beats_goal_seeking_on_flocking() -> None:
+    env = make_task("flocking", num_envs=8, n_agents=5, max_steps=100, seed=0, shared_reward=False)
+
+    def team_return(expert) -> float:
+        return float(record_expert(env, expert, transitions=800, seed=5).returns.mean())
+
+    field = team_return(PotentialFieldExpert(env.action_space))
+    seeking = team_return(GoalSeekingExpert(env.action_space))
+    assert field > 1.1 * seeking, (field, seeking)
+    state = env.state()
+    assert PotentialFieldExpert(env.action_space).act(state).shape == (8, 5)
+    continuous = PotentialFieldExpert(ContinuousActions(2, -1.0, 1.0)).act(state)
+    assert continuous.shape == (8, 5, 2) and float(continuous.abs().max()) <= 1.0
+    with pytest.raises(ConfigError):
+        PotentialFieldExpert(DiscreteActions(5))
+
+
+# --- options -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("config", "field"),
+    [
+        (DAggerConfig(beta_decay=1.5), "learner.beta_decay"),
+        (DAggerConfig(beta_min=0.9, beta_start=0.5), "learner.beta_min"),
+        (DAggerConfig(mixture="team"), "learner.mixture"),
+        (DAggerConfig(buffer_size=0), "learner.buffer_size"),
+        (DAggerConfig(round_steps=-1), "learner.round_steps"),
+        (DAggerConfig(lr=0.0), "learner.lr"),
+        (DAggerConfig(optimizer="lbfgs"), "learner.optimizer"),
+        (BCConfig(), "learner.dataset"),
+        (BCConfig(expert="goal_seeking", batch_size=0), "learner.batch_size"),
+        (BCConfig(expert="goal_seeking", learner_action="greedy"), "learner.learner_action"),
+    ],
+)
+def test_bad_options_raise_config_error(config, field: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        config.validate()
+    assert err.value.field == field
+
+
+def test_configs_reject_bad_imitation_options() -> None:
+    base = {"task": {"name": "flocking"}, "model": {"name": "actor_critic"}}
+    with pytest.raises(ConfigError, match="learner.options.beta"):
+        config_from_dict({**base, "learner": {"name": "dagger", "options": {"beta": 0.5}}})
+    with pytest.raises(ConfigError, match="learner.dataset"):
+        config_from_dict({**base, "learner": {"name": "bc"}})
+    env = small_t1(num_envs=2, max_steps=4)
+    with pytest.raises(ConfigError, match="expert"):
+        DAgger(env, policy_for(env), DAggerConfig())
+
+
+# --- pretrain, then fine-tune with PPO -------------------------------------------------------
+
+
+def test_bc_policy_starts_a_ppo_run(tmp_path) -> None:
+    from swarmgnn.core.errors import RunError
+    from swarmgnn.experiment.build import build_learner, build_policy_net, build_task
+    from swarmgnn.experiment.checkpoint import load_checkpoint
+    from swarmgnn.experiment.evaluate import policy_weights
+    from swarmgnn.experiment.train import init_policy_from, train
+
+    task = {"name": "go_to_position", "n_agents": 3, "num_envs": 4, "max_steps": 5}
+    model = {"name": "actor_critic", "options": MLP_POLICY}
+    bc = {"learner": {"name": "bc", "options": {"expert": "goal_seeking", "record_transitions": 40}}}
+    bc_config = config_from_dict({"task": task, "model": model, **bc, "train": {"total_transitions": 8}})
+    train(bc_config, tmp_path / "bc", show_progress=False)
+
+    ppo = {"learner": {"name": "ppo", "options": {"rollout_steps": 2, "minibatch_size": 8, "epochs": 1}}}
+    ppo_config = config_from_dict({"task": task, "model": model, **ppo, "train": {"total_transitions": 8}})
+    env = build_task(ppo_config.task, seed=0)
+    learner = build_learner(ppo_config, env, build_policy_net(ppo_config, env))
+    init_policy_from(learner.policy_net, tmp_path / "bc")
+    path = tmp_path / "bc" / "checkpoints" / "last.pt"
+    cloned = policy_weights(load_checkpoint(path)["payload"]["learner"], path)
+    for name, value in learner.policy_net.state_dict().items():
+        assert torch.equal(value, cloned[name]), name
+
+    ppo_config.train.init_from = str(tmp_path / "bc")
+    summary = train(ppo_config, tmp_path / "ppo", show_progress=False)
+    assert summary["transitions"] >= 8
+    ppo_config.train.init_from = str(tmp_path / "missing")
+    with pytest.raises(RunError, match="train.init_from"):
+        train(ppo_config, tmp_path / "ppo2", show_progress=False)
