@@ -7,7 +7,9 @@ from typing import Any
 
 from swarmgnn.core.env import TeamEnv
 from swarmgnn.core.registry import Registry
+from swarmgnn.envs.flocking import make_point_flocking
 from swarmgnn.envs.vmas import Flocking, GoToPosition, ObstacleAvoidance, VmasTeamEnv
+from swarmgnn.envs.vmas.navigation import Navigation
 
 TaskFactory = Callable[..., TeamEnv]
 TASKS: Registry[TaskFactory] = Registry("task")
@@ -26,6 +28,14 @@ TASKS.register("go_to_position", "T1 (VMAS): every robot drives to one goal; pro
 TASKS.register("flocking", "T2 (VMAS): go to the goal holding 0.15 spacing, collisions penalized")(_vmas_task(Flocking))
 TASKS.register("obstacle_avoidance", "T3 (VMAS): flocking to the goal past an obstacle (landmark node)")(
     _vmas_task(ObstacleAvoidance)
+)
+
+TASKS.register("point_flocking", "CoRL'19 point-mass flocking (pure torch): align velocities, delayed K-hop levels")(
+    make_point_flocking
+)
+
+TASKS.register("navigation", "VMAS's own navigation: each robot to its own goal, lidar, collisions penalized")(
+    _vmas_task(Navigation)  # type: ignore[arg-type]
 )
 
 

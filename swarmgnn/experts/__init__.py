@@ -2,12 +2,31 @@
 
 from swarmgnn.core.registry import Registry
 from swarmgnn.experts.baselines import GoalSeekingExpert, IdleExpert, RandomExpert
+from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
+from swarmgnn.experts.potential_field import PotentialFieldExpert
 
 EXPERTS: Registry[type] = Registry("expert")
 EXPERTS.register("random", "uniformly random action for every robot")(RandomExpert)
+EXPERTS.register("flocking_central", "point_flocking: velocity alignment + potential over all robots (CoRL'19)")(
+    CentralizedFlockingExpert
+)
+EXPERTS.register("flocking_local", "point_flocking: the same sums over neighbours within comm_range (Tanner 2003)")(
+    LocalFlockingExpert
+)
+EXPERTS.register("potential_field", "T2 flocking: nearest robot onto the goal, the rest on springs at 0.15")(
+    PotentialFieldExpert
+)
 EXPERTS.register("idle", "never moves (action 0); normalized return 0")(IdleExpert)
 EXPERTS.register("goal_seeking", "drives each robot straight at the goal, braking; normalized return 1")(
     GoalSeekingExpert
 )
 
-__all__ = ["EXPERTS", "GoalSeekingExpert", "IdleExpert", "RandomExpert"]
+__all__ = [
+    "CentralizedFlockingExpert",
+    "LocalFlockingExpert",
+    "EXPERTS",
+    "GoalSeekingExpert",
+    "IdleExpert",
+    "PotentialFieldExpert",
+    "RandomExpert",
+]

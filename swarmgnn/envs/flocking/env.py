@@ -1,0 +1,210 @@
+"""`PointFlockingEnv`: N acceleration-controlled point masses learning to flock (Tolstaya et al., CoRL 2019).
+
+Pure torch, batched over B environments; no loop over robots or environments in a step.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from swarmgnn.core.env import Observation, StepResult
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.spaces import ContinuousActions
+from swarmgnn.envs.flocking.features import (
+    OBS_DIM,
+    is_connected,
+    local_features,
+    nearest_distances,
+    velocity_variance,
+)
+from swarmgnn.envs.flocking.graph import FlockingGraphBuilder, comm_edges
+from swarmgnn.envs.flocking.reset import sample_initial_state
+from swarmgnn.graphs.delayed import DelayedAggregation
+
+METRICS = ("cost", "final_velocity_variance", "min_spacing", "mean_spacing", "connected", "collisions")
+
+
+class PointFlockingEnv:
+    """B environments of N point masses in 2D, state `[px, py, vx, vy]` per robot.
+
+    Dynamics (double integrator, as the original code): with `a = accel_scale * clip(action, -1, 1)`,
+    `p += v dt + a dt^2 / 2`, `v += a dt`; with `speed_limit` the speed is then capped at `v_max`
+    (off by default: `v_max` only bounds the initial velocities).
+
+    Observation `{"x" [B, N, K*6], "pos" [B, N, 2]}`: the robot's local features
+    `[dvx, dx/d^4, dx/d^2, dvy, dy/d^4, dy/d^2]` (own minus neighbour's, summed over the
+    neighbours within `comm_radius` and divided by the degree) passed through K levels of delayed
+    aggregation (`swarmgnn.graphs.delayed`, reset with each episode), and the positions
+    (for the graph builder). Cost per step: var(vx) + var(vy) over the team; the reward
+    `[B, N]` is minus the cost, the same for every robot.
+
+    Metrics at episode ends (`info["metric/<name>"]`): `cost` (sum over steps),
+    `final_velocity_variance`, `min_spacing` and `mean_spacing` (nearest-neighbour distances at
+    the last step), `connected` (1 if the final communication graph is connected),
+    `collisions` (robot pairs closer than `collision_dist`, summed over steps).
+
+    Args:
+        num_envs: B. n_agents: N. levels: K of the delayed aggregation.
+        comm_radius: r. v_max: bound of the initial velocities. dt: time step.
+        accel_scale: acceleration of action 1. max_steps: episode length.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        n_agents: int = 100,
+        device: str | torch.device = "cpu",
+        seed: int = 0,
+        max_steps: int = 1000,
+        comm_radius: float = 1.0,
+        levels: int = 3,
+        v_max: float = 3.0,
+        dt: float = 0.01,
+        accel_scale: float = 10.0,
+        speed_limit: bool = False,
+        collision_dist: float = 0.1,
+    ) -> None:
+        for name, value in (("num_envs", num_envs), ("n_agents", n_agents), ("max_steps", max_steps)):
+            if not isinstance(value, int) or value < 1:
+                raise ConfigError(f"task.{name}", f"must be an integer >= 1, got {value!r}")
+        if n_agents < 3:
+            raise ConfigError("task.n_agents", f"needs >= 3 robots (each starts with 2 neighbours), got {n_agents}")
+        for name, value in (("comm_radius", comm_radius), ("v_max", v_max), ("dt", dt), ("accel_scale", accel_scale)):
+            if value <= 0:
+                raise ConfigError(f"task.{name}", f"must be > 0, got {value}")
+        self.device = torch.device(device)
+        self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
+        self.comm_radius, self.v_max, self.dt = float(comm_radius), float(v_max), float(dt)
+        self.accel_scale, self.speed_limit, self.collision_dist = float(accel_scale), speed_limit, collision_dist
+        self.action_space = ContinuousActions(2, -1.0, 1.0)
+        self.metric_names = METRICS
+        self.delay = DelayedAggregation(levels, num_envs, n_agents, OBS_DIM, self.device)
+        self.graph_builder = FlockingGraphBuilder(node_dim=self.delay.out_dim, comm_radius=self.comm_radius)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.pos = torch.zeros(num_envs, n_agents, 2, device=self.device)
+        self.vel = torch.zeros_like(self.pos)
+        self._edges = torch.zeros(2, 0, dtype=torch.long, device=self.device)
+        self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
+        self._cost = torch.zeros(num_envs, device=self.device)
+        self._collisions = torch.zeros(num_envs, device=self.device)
+
+    def state(self) -> dict[str, Tensor]:
+        """`pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]` (what the experts need)."""
+        full = torch.full((self.num_envs,), 1.0, device=self.device)
+        return {
+            "pos": self.pos,
+            "vel": self.vel,
+            "comm_radius": full * self.comm_radius,
+            "accel_scale": full * self.accel_scale,
+        }
+
+    def reset(self, seed: int | None = None) -> Observation:
+        if seed is not None:
+            self.generator.manual_seed(seed)
+        self.pos, self.vel = self._draw(self.num_envs)
+        self._steps.zero_()
+        self._cost.zero_()
+        self._collisions.zero_()
+        self.delay.reset()
+        return self._observe()
+
+    def _draw(self, count: int) -> tuple[Tensor, Tensor]:
+        return sample_initial_state(
+            count, self.n_agents, self.v_max, self.comm_radius, comm_edges, self.generator, self.device
+        )
+
+    def _observe(self) -> Observation:
+        self._edges = comm_edges(self.pos, self.comm_radius)
+        x = local_features(self.pos, self.vel, self._edges)
+        return {"x": self.delay.step(x, self._edges), "pos": self.pos}
+
+    def step(self, actions: Tensor) -> StepResult:
+        """Step all B environments with `actions [B, N, 2]` in [-1, 1]."""
+        accel = self.accel_scale * actions.clamp(-1.0, 1.0)
+        self.pos = self.pos + self.vel * self.dt + 0.5 * accel * self.dt**2
+        self.vel = self.vel + accel * self.dt
+        if self.speed_limit:
+            speed = self.vel.norm(dim=-1, keepdim=True)
+            self.vel = self.vel * (self.v_max / speed.clamp_min(self.v_max))
+        cost = velocity_variance(self.vel)
+        reward = (-cost).unsqueeze(1).expand(self.num_envs, self.n_agents)
+        self._steps += 1
+        self._cost += cost
+        obs = self._observe()
+        self._collisions += self._count_close_pairs()
+
+        terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        truncated = self._steps >= self.max_steps
+        info: dict[str, Tensor] = {"team_reward": -cost}
+        final_obs = obs
+        if bool(truncated.any()):
+            info.update(self._episode_info())
+            final_obs = {k: v.clone() for k, v in obs.items()}
+            obs = self._reset_done(truncated)
+        return StepResult(obs, reward, terminated, truncated, final_obs, info)
+
+    def _count_close_pairs(self) -> Tensor:
+        edges = self._edges if self.collision_dist <= self.comm_radius else comm_edges(self.pos, self.collision_dist)
+        flat = self.pos.reshape(-1, 2)
+        src, dst = edges[0], edges[1]
+        close = ((flat[src] - flat[dst]).norm(dim=-1) < self.collision_dist) & (src < dst)
+        counts = torch.zeros(self.num_envs, device=self.device)
+        return counts.index_add_(0, dst[close] // self.n_agents, torch.ones_like(dst[close], dtype=counts.dtype))
+
+    def _episode_info(self) -> dict[str, Tensor]:
+        nearest = nearest_distances(self.pos)
+        return {
+            "episode_return": -self._cost.clone(),
+            "metric/cost": self._cost.clone(),
+            "metric/final_velocity_variance": velocity_variance(self.vel),
+            "metric/min_spacing": nearest.min(dim=1).values,
+            "metric/mean_spacing": nearest.mean(dim=1),
+            "metric/connected": is_connected(self._edges, self.num_envs, self.n_agents).float(),
+            "metric/collisions": self._collisions.clone(),
+        }
+
+    def _reset_done(self, done: Tensor) -> Observation:
+        count = int(done.sum())
+        pos, vel = self._draw(count)
+        self.pos, self.vel = self.pos.clone(), self.vel.clone()
+        self.pos[done], self.vel[done] = pos, vel
+        self._steps[done] = 0
+        self._cost[done] = 0.0
+        self._collisions[done] = 0.0
+        self._edges = comm_edges(self.pos, self.comm_radius)
+        x = local_features(self.pos, self.vel, self._edges)
+        return {"x": self.delay.restart(done, x), "pos": self.pos}
+
+
+def make_point_flocking(
+    num_envs: int,
+    n_agents: int,
+    device: str = "cpu",
+    seed: int = 0,
+    max_steps: int = 1000,
+    topology: str = "radius",
+    comm_range: float = 1.0,
+    landmark_range: float | None = None,
+    agent_id_feature: bool = False,
+    **options: object,
+) -> PointFlockingEnv:
+    """The registered task: `TaskSpec` fields (`comm_range` is the radius r) + `task.options`
+    (`levels`, `v_max`, `dt`, `accel_scale`, `speed_limit`, `collision_dist`)."""
+    if topology != "radius":
+        raise ConfigError("task.topology", f"point_flocking talks within comm_range; allowed: radius, got {topology!r}")
+    if landmark_range is not None or agent_id_feature:
+        raise ConfigError("task", "point_flocking has no landmarks and no robot-index feature")
+    allowed = ("levels", "v_max", "dt", "accel_scale", "speed_limit", "collision_dist")
+    for key in options:
+        if key not in allowed:
+            raise ConfigError(f"task.options.{key}", f"unknown option; allowed: {', '.join(allowed)}")
+    return PointFlockingEnv(
+        num_envs=num_envs,
+        n_agents=n_agents,
+        device=device,
+        seed=seed,
+        max_steps=max_steps,
+        comm_radius=comm_range,
+        **options,  # type: ignore[arg-type]
+    )

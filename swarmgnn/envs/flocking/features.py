@@ -1,0 +1,86 @@
+"""Per-robot observations, team cost and team metrics of the point-mass flocking task.
+
+Sign convention (as in the CoRL'19 setup, gym-flock's `diff = x_i - x_j`): every
+difference is the robot's own state minus its neighbour's, `dx = x_i - x_j`,
+`dvx = vx_i - vx_j`. All functions are batched over the B environments and take the
+communication graph as `edge_index [2, E]` over flattened ids `b * N + i`
+(source j -> target i).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+OBS_DIM = 6
+MIN_DIST_SQ = 1e-4  # distances below 0.01 are treated as 0.01 in the 1/d^2, 1/d^4 terms
+
+
+def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor) -> Tensor:
+    """[dvx, dx/d^4, dx/d^2, dvy, dy/d^4, dy/d^2] summed over neighbours, divided by the degree.
+
+    Args:
+        pos, vel: `[B, N, 2]`. edge_index: `[2, E]` (neighbour j -> robot i).
+    Returns:
+        `[B, N, 6]`; zeros for robots without neighbours.
+    """
+    b, n, _ = pos.shape
+    src, dst = edge_index[0], edge_index[1]
+    flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
+    dp = flat_pos[dst] - flat_pos[src]
+    dv = flat_vel[dst] - flat_vel[src]
+    d2 = (dp * dp).sum(-1, keepdim=True).clamp_min(MIN_DIST_SQ)
+    inv4, inv2 = dp / d2**2, dp / d2
+    per_edge = torch.stack([dv[:, 0], inv4[:, 0], inv2[:, 0], dv[:, 1], inv4[:, 1], inv2[:, 1]], dim=-1)
+    total = torch.zeros(b * n, OBS_DIM, device=pos.device, dtype=pos.dtype).index_add_(0, dst, per_edge)
+    degree = torch.zeros(b * n, device=pos.device, dtype=pos.dtype).index_add_(
+        0, dst, torch.ones_like(dst, dtype=pos.dtype)
+    )
+    return (total / degree.clamp_min(1.0).unsqueeze(-1)).view(b, n, OBS_DIM)
+
+
+def velocity_variance(vel: Tensor) -> Tensor:
+    """Team cost `[B]`: var(vx) + var(vy) over the N robots (population variance)."""
+    return vel.var(dim=1, unbiased=False).sum(-1)
+
+
+def degrees(edge_index: Tensor, num_nodes: int) -> Tensor:
+    """In-degree `[V]` of each flattened node."""
+    out = torch.zeros(num_nodes, dtype=torch.long, device=edge_index.device)
+    return out.index_add_(0, edge_index[1], torch.ones_like(edge_index[1]))
+
+
+def is_connected(edge_index: Tensor, num_envs: int, n_agents: int) -> Tensor:
+    """`[B]` bool: is each environment's graph connected (undirected view)?
+
+    Label propagation over the sparse edges: every node takes the smallest label among
+    itself and its neighbours until nothing changes (at most N rounds, each O(E)).
+    """
+    v = num_envs * n_agents
+    labels = torch.arange(v, device=edge_index.device)
+    src = torch.cat([edge_index[0], edge_index[1]])
+    dst = torch.cat([edge_index[1], edge_index[0]])
+    for _ in range(n_agents):
+        new = labels.scatter_reduce(0, dst, labels[src], reduce="amin", include_self=True)
+        if torch.equal(new, labels):
+            break
+        labels = new
+    per_env = labels.view(num_envs, n_agents)
+    return (per_env == per_env[:, :1]).all(dim=1)
+
+
+def nearest_distances(pos: Tensor, chunk: int = 1024) -> Tensor:
+    """Distance from each robot to its nearest other robot `[B, N]` (inf for N = 1).
+
+    Dense in chunks of robots: O(B * N^2) time, O(B * chunk * N) memory; used at
+    episode ends only, not on the hot path.
+    """
+    b, n, _ = pos.shape
+    out = []
+    idx = torch.arange(n, device=pos.device)
+    for start in range(0, n, chunk):
+        block = torch.cdist(pos[:, start : start + chunk], pos)
+        rows = idx[start : start + chunk]
+        block[:, torch.arange(rows.numel(), device=pos.device), rows] = float("inf")
+        out.append(block.min(dim=-1).values)
+    return torch.cat(out, dim=1)

@@ -1,0 +1,209 @@
+"""`swarmgnn bench flocking`: the point-mass flocking task's speed, and the sparse delayed
+aggregation against the dense operator products of the original code, in one process.
+
+1. Robot-steps per second of env + policy (the `delayed_filter` actor, K = 3, graph built
+   every step, deterministic action) at B x N = 64 x 100 and 1 x 10,000, and of the env
+   alone (zero actions) for comparison.
+2. One step of K = 3 delayed levels (F = 6) for one environment at N = 100, 1,000, 5,000:
+   sparse (`radius_edges` + scatter means over the edges, `swarmgnn.graphs.delayed`) against
+   the dense reference (pairwise distances -> N x N row-normalized adjacency -> one dense
+   product per level, as the original code did). Time per step and the bytes of what each
+   keeps and builds per step: the level state, plus the edge list (sparse) or the N x N
+   operator (dense). Both get the same positions and give the same levels (checked).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import time
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from swarmgnn.envs import make_task
+from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step
+from swarmgnn.graphs.neighbours import radius_edges
+from swarmgnn.models.actor_critic import build_actor_critic
+
+LEVELS = 3
+FEATURES = 6
+
+
+def _timed(fn: Callable[[], object], seconds: float, min_iters: int = 3) -> tuple[int, float]:
+    """Calls `fn` until `seconds` have passed (at least `min_iters` times) after one warm-up; (calls, elapsed)."""
+    fn()
+    count, start = 0, time.perf_counter()
+    while count < min_iters or time.perf_counter() - start < seconds:
+        fn()
+        count += 1
+    return count, time.perf_counter() - start
+
+
+def _machine() -> dict[str, Any]:
+    return {
+        "cpu_count": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+        "torch": torch.__version__,
+        "torch_threads": torch.get_num_threads(),
+        "load_average_1_5_15": list(os.getloadavg()),
+    }
+
+
+def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any]:
+    """Robot-steps/s of the env with the `delayed_filter` policy, and of the env alone."""
+    env = make_task("point_flocking", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=10**9, levels=LEVELS)
+    b = env.graph_builder
+    policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, {"actor": {"backbone": "delayed_filter"}})
+    state = {"obs": env.reset(seed=0)}
+    zeros = torch.zeros(num_envs, n_agents, 2)
+
+    @torch.no_grad()
+    def with_policy() -> None:
+        actions = policy.act(env.graph_builder(state["obs"]), deterministic=True)
+        state["obs"] = env.step(actions).obs
+
+    def env_only() -> None:
+        env.step(zeros)
+
+    steps_p, t_p = _timed(with_policy, seconds)
+    steps_e, t_e = _timed(env_only, seconds)
+    resets, t_r = _timed(lambda: env.reset(seed=1), 0.0, min_iters=3)
+    robots = num_envs * n_agents
+    return {
+        "num_envs": num_envs,
+        "n_agents": n_agents,
+        "policy_robot_steps_per_s": robots * steps_p / t_p,
+        "env_only_robot_steps_per_s": robots * steps_e / t_e,
+        "reset_s": t_r / resets,
+    }
+
+
+def _dense_operator(pos: Tensor, radius: float) -> Tensor:
+    """The original code's operator: `[B, N, N]` adjacency from all pairwise differences
+    (`diff = x_i - x_j`, `[B, N, N, 2]`, as `radius_edges` compares squared distances), rows normalized."""
+    n = pos.shape[1]
+    diff = pos.unsqueeze(2) - pos.unsqueeze(1)
+    adj = ((diff * diff).sum(-1) <= radius * radius).float()
+    adj[:, torch.arange(n), torch.arange(n)] = 0.0
+    return adj / adj.sum(-1, keepdim=True).clamp_min(1.0)
+
+
+def _nbytes(*tensors: Tensor) -> int:
+    return sum(t.numel() * t.element_size() for t in tensors)
+
+
+def aggregation_speed(n_agents: int, seconds: float, radius: float = 1.0) -> dict[str, Any]:
+    """One step of delayed aggregation, sparse vs dense, for one environment of `n_agents` robots."""
+    g = torch.Generator().manual_seed(n_agents)
+    env = make_task("point_flocking", num_envs=1, n_agents=n_agents, seed=0, comm_range=radius, levels=1)
+    env.reset(seed=0)
+    pos = env.state()["pos"]
+    x = torch.randn(1, n_agents, FEATURES, generator=g)
+    sparse = DelayedAggregation(LEVELS, 1, n_agents, FEATURES)
+    sparse.state = torch.randn(1, n_agents, LEVELS, FEATURES, generator=g)
+    dense_state = sparse.state.clone()
+
+    edges = radius_edges(pos, radius)
+    operator = _dense_operator(pos, radius)
+    check = DelayedAggregation(LEVELS, 1, n_agents, FEATURES)
+    check.state = dense_state.clone()
+    torch.testing.assert_close(
+        check.step(x, edges), dense_delayed_step(dense_state, x, operator).reshape(1, n_agents, -1)
+    )
+
+    def sparse_step() -> None:
+        sparse.state = dense_state  # same input every call
+        sparse.step(x, radius_edges(pos, radius))
+
+    def dense_step() -> None:
+        dense_delayed_step(dense_state, x, _dense_operator(pos, radius))
+
+    def sparse_aggregate_only() -> None:
+        sparse.state = dense_state
+        sparse.step(x, edges)
+
+    def dense_aggregate_only() -> None:
+        dense_delayed_step(dense_state, x, operator)
+
+    out: dict[str, Any] = {"n_agents": n_agents, "edges": int(edges.shape[1]), "levels": LEVELS, "features": FEATURES}
+    for name, fn in (
+        ("sparse", sparse_step),
+        ("dense", dense_step),
+        ("sparse_given_graph", sparse_aggregate_only),
+        ("dense_given_operator", dense_aggregate_only),
+    ):
+        calls, elapsed = _timed(fn, seconds)
+        out[f"{name}_ms"] = 1000 * elapsed / calls
+    state_bytes = _nbytes(dense_state)
+    out["sparse_bytes"] = state_bytes + _nbytes(edges)
+    out["dense_bytes"] = state_bytes + _nbytes(operator) * 3  # the [N, N, 2] differences and the operator
+    out["speedup"] = out["dense_ms"] / out["sparse_ms"]
+    out["memory_ratio"] = out["dense_bytes"] / out["sparse_bytes"]
+    return out
+
+
+def run_bench(seconds: float = 3.0) -> dict[str, Any]:
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    results: dict[str, Any] = {"machine": _machine(), "levels": LEVELS, "rollout": [], "aggregation": []}
+    for b, n in ((64, 100), (1, 10_000)):
+        results["rollout"].append(rollout_speed(b, n, seconds))
+    for n in (100, 1_000, 5_000):
+        results["aggregation"].append(aggregation_speed(n, seconds))
+    results["machine"]["load_average_after"] = list(os.getloadavg())
+    results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return results
+
+
+def markdown(results: dict[str, Any]) -> str:
+    """The tables of `docs/results/bench_flocking.md`."""
+    m = results["machine"]
+    lines = [
+        "# `swarmgnn bench flocking`",
+        "",
+        "    swarmgnn bench flocking --seconds 3    # writes docs/results/bench_flocking.{json,md}",
+        "",
+        f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']} CPU, "
+        f"{m['torch_threads']} torch thread; load average (1, 5, 15 min) before "
+        f"{', '.join(f'{v:.2f}' for v in m['load_average_1_5_15'])}, after "
+        f"{', '.join(f'{v:.2f}' for v in m['load_average_after'])} (the machine is shared).",
+        "",
+        "## Env + policy (K = 3 `delayed_filter` actor, graph built every step)",
+        "",
+        "| B x N | robot-steps/s, env + policy | robot-steps/s, env alone | reset (s) |",
+        "|---|---|---|---|",
+    ]
+    for r in results["rollout"]:
+        lines.append(
+            f"| {r['num_envs']} x {r['n_agents']:,} | {r['policy_robot_steps_per_s']:,.0f} | "
+            f"{r['env_only_robot_steps_per_s']:,.0f} | {r['reset_s']:.3f} |"
+        )
+    lines += [
+        "",
+        "## Delayed aggregation: sparse vs the dense operator (one env, K = 3, F = 6, r = 1)",
+        "",
+        "| N | edges | sparse (ms) | dense (ms) | speed-up | sparse given graph (ms) | dense given operator (ms) "
+        "| sparse bytes | dense bytes | memory ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results["aggregation"]:
+        lines.append(
+            f"| {r['n_agents']:,} | {r['edges']:,} | {r['sparse_ms']:.3f} | {r['dense_ms']:.3f} | "
+            f"{r['speedup']:.1f}x | {r['sparse_given_graph_ms']:.3f} | {r['dense_given_operator_ms']:.3f} | "
+            f"{r['sparse_bytes']:,} | {r['dense_bytes']:,} | {r['memory_ratio']:.0f}x |"
+        )
+    lines += [
+        "",
+        "A step includes building the graph from positions (sparse: the cell-list radius graph;",
+        "dense: all pairwise distances and the normalized N x N adjacency) and the K - 1",
+        "aggregations; the `given` columns time the aggregation alone. Bytes: the level state",
+        "`[N, K, F]` plus the edge list `[2, E]` (sparse) or the `[N, N, 2]` pairwise differences and",
+        "the N x N operator (dense), float32.",
+        f"Peak RSS of the process: {results['peak_rss_mb']:.0f} MB.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,255 @@
+"""Point-mass flocking (CoRL'19): experts, delayed aggregation, reset, observations, DAgger."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.envs import make_task
+from swarmgnn.envs.flocking import comm_edges
+from swarmgnn.envs.flocking.features import is_connected, local_features, velocity_variance
+from swarmgnn.envs.flocking.reset import disc_radius
+from swarmgnn.experts import EXPERTS
+from swarmgnn.experts.flocking import flocking_acceleration, potential
+from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step, normalized_adjacency
+
+
+def _spread_positions(b: int, n: int, seed: int) -> torch.Tensor:
+    """Positions on a jittered grid (no two closer than 0.3), float64."""
+    g = torch.Generator().manual_seed(seed)
+    side = math.ceil(math.sqrt(n))
+    grid = torch.stack(torch.meshgrid(torch.arange(side), torch.arange(side), indexing="ij"), -1).reshape(-1, 2)
+    pos = grid[:n].double().expand(b, n, 2) * 0.5 + 0.1 * torch.rand(b, n, 2, generator=g, dtype=torch.float64)
+    return pos
+
+
+# --- experts ---------------------------------------------------------------------------------------------
+
+
+def test_potential_gradient_matches_autograd() -> None:
+    pos = _spread_positions(2, 9, seed=0).requires_grad_(True)
+    diff = pos.unsqueeze(2) - pos.unsqueeze(1)
+    iu = torch.triu_indices(9, 9, offset=1)
+    r = diff[:, iu[0], iu[1]].norm(dim=-1)
+    total = potential(r).sum()
+    (grad,) = torch.autograd.grad(total, pos)
+    accel = flocking_acceleration(pos.detach(), torch.zeros_like(pos.detach()))
+    torch.testing.assert_close(accel, -grad)
+
+
+def test_velocity_alignment_term() -> None:
+    pos = _spread_positions(1, 4, seed=1)
+    vel = torch.randn(1, 4, 2, dtype=torch.float64)
+    only_potential = flocking_acceleration(pos, torch.zeros_like(vel))
+    alignment = flocking_acceleration(pos, vel) - only_potential
+    expected = -(4 * vel - vel.sum(dim=1, keepdim=True))  # -sum_j (v_i - v_j)
+    torch.testing.assert_close(alignment, expected)
+
+
+def test_local_expert_sees_only_neighbours() -> None:
+    cluster = _spread_positions(1, 6, seed=2).float()
+    far = cluster + torch.tensor([50.0, 0.0])
+    pos = torch.cat([cluster, far], dim=1)
+    vel = torch.randn(1, 12, 2)
+    state = {"pos": pos, "vel": vel, "comm_radius": torch.tensor([5.0]), "accel_scale": torch.tensor([1e6])}
+    local = EXPERTS.get("flocking_local")().act(state)
+    alone = {**state, "pos": cluster, "vel": vel[:, :6]}
+    central_alone = EXPERTS.get("flocking_central")().act(alone)
+    torch.testing.assert_close(local[:, :6], central_alone)
+    central = EXPERTS.get("flocking_central")().act(state)
+    assert not torch.allclose(central[:, :6], central_alone)
+
+
+def test_expert_clips_to_action_range() -> None:
+    pos = torch.tensor([[[0.0, 0.0], [0.05, 0.0], [2.0, 2.0]]])
+    state = {
+        "pos": pos,
+        "vel": torch.zeros(1, 3, 2),
+        "comm_radius": torch.ones(1),
+        "accel_scale": torch.full((1,), 10.0),
+    }
+    actions = EXPERTS.get("flocking_central")().act(state)
+    assert actions.abs().max() <= 1.0 and actions[0, 0, 0] == -1.0  # pushed away from its close neighbour
+    half = EXPERTS.get("flocking_central")(clip=5.0).act(state)
+    assert half.abs().max() == pytest.approx(0.5)
+
+
+# --- delayed aggregation ----------------------------------------------------------------------------------
+
+
+def test_delayed_matches_dense_reference_on_changing_graphs() -> None:
+    g = torch.Generator().manual_seed(3)
+    b, n, f, k = 3, 8, 2, 4
+    delayed = DelayedAggregation(k, b, n, f)
+    state = torch.zeros(b, n, k, f)
+    for t in range(7):
+        pos = 2.0 * torch.rand(b, n, 2, generator=g)  # a new graph every step
+        x = torch.randn(b, n, f, generator=g)
+        edges = comm_edges(pos, 0.9)
+        out = delayed.step(x, edges)
+        state = dense_delayed_step(state, x, normalized_adjacency(edges, b, n))
+        torch.testing.assert_close(out, state.reshape(b, n, k * f))
+        if t == 3:  # one environment starts a new episode
+            mask = torch.tensor([False, True, False])
+            x = torch.randn(b, n, f, generator=g)
+            out = delayed.restart(mask, x)
+            state[1] = 0.0
+            state[1, :, 0] = x[1]
+            torch.testing.assert_close(out, state.reshape(b, n, k * f))
+    assert state[..., 1:, :].abs().sum() > 0  # the higher levels did carry something
+
+
+def test_level_k_depends_only_on_robots_within_k_hops() -> None:
+    g = torch.Generator().manual_seed(4)
+    n, f, k = 12, 3, 4
+    pos = torch.stack([torch.arange(n, dtype=torch.float32) * 0.8, torch.zeros(n)], -1).unsqueeze(0)  # a path
+    edges = comm_edges(pos, 1.0)
+    hops = (torch.arange(n).unsqueeze(0) - torch.arange(n).unsqueeze(1)).abs()  # hop distance on the path
+    xs = torch.randn(10, 1, n, f, generator=g)
+    target = 5
+
+    def levels(inputs: torch.Tensor) -> torch.Tensor:
+        agg = DelayedAggregation(k, 1, n, f)
+        for x in inputs:
+            out = agg.step(x, edges)
+        return out.view(n, k, f)
+
+    base = levels(xs)
+    for level in range(k):
+        far = hops[target] > level
+        perturbed = xs.clone()
+        perturbed[:, 0, far] += 10.0
+        torch.testing.assert_close(levels(perturbed)[target, level], base[target, level])
+        near = hops[target] == level
+        perturbed = xs.clone()
+        perturbed[:, 0, near] += 10.0
+        assert not torch.allclose(levels(perturbed)[target, level], base[target, level])
+
+
+# --- the task ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("n", "radius"), [(100, 1.0), (200, 0.5)])
+def test_reset_conditions(n: int, radius: float) -> None:
+    env = make_task("point_flocking", num_envs=4, n_agents=n, seed=0, comm_range=radius, max_steps=5)
+    env.reset(seed=7)
+    pos, vel = env.state()["pos"], env.state()["vel"]
+    dist = torch.cdist(pos, pos) + torch.eye(n) * 1e9
+    assert dist.min() >= 0.1
+    assert ((dist <= radius).sum(-1) >= 2).all()
+    assert pos.norm(dim=-1).max() <= disc_radius(n) + 1e-5
+    spread = vel - vel.mean(dim=1, keepdim=True)
+    assert spread.abs().max() <= 2 * 3.0
+
+
+def test_observation_matches_pairwise_loop() -> None:
+    g = torch.Generator().manual_seed(5)
+    pos, vel = 1.5 * torch.rand(2, 6, 2, generator=g), torch.randn(2, 6, 2, generator=g)
+    obs = local_features(pos, vel, comm_edges(pos, 1.0))
+    for b in range(2):
+        for i in range(6):
+            rows = []
+            for j in range(6):
+                dx, dy = (pos[b, i] - pos[b, j]).tolist()
+                d2 = dx * dx + dy * dy
+                if j != i and d2 <= 1.0:
+                    dvx, dvy = (vel[b, i] - vel[b, j]).tolist()
+                    rows.append([dvx, dx / d2**2, dx / d2, dvy, dy / d2**2, dy / d2])
+            expected = torch.tensor(rows).mean(0) if rows else torch.zeros(6)
+            torch.testing.assert_close(obs[b, i], expected, rtol=1e-4, atol=1e-4)
+
+
+def test_connectivity_matches_scipy() -> None:
+    g = torch.Generator().manual_seed(6)
+    pos = 3.0 * torch.rand(6, 15, 2, generator=g)
+    edges = comm_edges(pos, 0.9)
+    ours = is_connected(edges, 6, 15)
+    for b in range(6):
+        keep = edges[1] // 15 == b
+        e = edges[:, keep] % 15
+        adj = coo_matrix((np.ones(e.shape[1]), (e[0].numpy(), e[1].numpy())), shape=(15, 15))
+        assert bool(ours[b]) == (connected_components(adj, directed=False)[0] == 1)
+    assert ours.any() or not ours.all()
+
+
+def test_step_dynamics_reward_and_episode_end() -> None:
+    env = make_task("point_flocking", num_envs=2, n_agents=10, seed=0, max_steps=3, levels=2)
+    obs = env.reset(seed=0)
+    assert obs["x"].shape == (2, 10, 12) and obs["pos"].shape == (2, 10, 2)
+    pos0, vel0 = env.pos.clone(), env.vel.clone()
+    action = torch.full((2, 10, 2), 0.5)
+    result = env.step(action)
+    torch.testing.assert_close(env.vel, vel0 + 5.0 * 0.01)
+    torch.testing.assert_close(env.pos, pos0 + vel0 * 0.01 + 0.5 * 5.0 * 0.01**2)
+    torch.testing.assert_close(result.reward, -velocity_variance(env.vel).unsqueeze(1).expand(2, 10))
+    for _ in range(2):
+        result = env.step(torch.zeros(2, 10, 2))
+    assert result.truncated.all()
+    assert {"episode_return", "metric/cost", "metric/connected", "metric/min_spacing"} <= set(result.info)
+    torch.testing.assert_close(result.info["metric/cost"], -result.info["episode_return"])
+    # the new episode's higher levels start empty
+    assert result.obs["x"][..., 6:].abs().sum() == 0 and result.final_obs["x"][..., 6:].abs().sum() > 0
+
+
+def test_bad_settings_are_config_errors() -> None:
+    with pytest.raises(ConfigError, match="task.options.speed"):
+        make_task("point_flocking", num_envs=1, n_agents=10, speed=1.0)
+    with pytest.raises(ConfigError, match="levels"):
+        make_task("point_flocking", num_envs=1, n_agents=10, levels=0)
+    with pytest.raises(ConfigError, match="topology"):
+        make_task("point_flocking", num_envs=1, n_agents=10, topology="full")
+
+
+# --- learning ---------------------------------------------------------------------------------------------
+
+
+def _policy_cost(env: object, policy: torch.nn.Module, seed: int) -> float:
+    obs = env.reset(seed=seed)
+    with torch.no_grad():
+        for _ in range(env.max_steps):
+            result = env.step(policy.act(env.graph_builder(obs), deterministic=True).clamp(-1, 1))
+            obs = result.obs
+    return float(result.info["metric/cost"].mean())
+
+
+def test_dagger_reduces_cost_on_a_small_swarm() -> None:
+    from swarmgnn.algos.imitation import DAgger, DAggerConfig
+    from swarmgnn.models.actor_critic import build_actor_critic
+
+    torch.manual_seed(0)
+    env = make_task("point_flocking", num_envs=4, n_agents=20, seed=0, max_steps=60, levels=2)
+    eval_env = make_task("point_flocking", num_envs=4, n_agents=20, seed=1, max_steps=60, levels=2)
+    expert = EXPERTS.get("flocking_central")(env.action_space)
+    b = env.graph_builder
+    policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, {"actor": {"backbone": "delayed_filter"}})
+    before = _policy_cost(eval_env, policy, seed=99)
+    config = DAggerConfig(
+        expert="flocking_central", buffer_size=2000, updates_per_round=60, batch_size=32, lr=3e-3, beta_decay=0.5
+    )
+    learner = DAgger(env, policy, config, expert=expert)
+    learner.start(0)
+    for _ in range(6 * env.max_steps):
+        learner.iterate()
+    after = _policy_cost(eval_env, policy, seed=99)
+    assert after < 0.5 * before
+
+
+def test_delayed_filter_backbone_is_per_robot_and_checks_widths() -> None:
+    from swarmgnn.models import build_backbone
+
+    env = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=3)
+    graph = env.graph_builder(env.reset(seed=0))
+    net = build_backbone("delayed_filter", graph.x.shape[1], graph.edge_attr.shape[1], {"hidden": [32, 16]})
+    assert net.levels == 3 and net.out_dim == 16
+    out = net(graph)
+    assert out.shape == (24, 16)
+    graph.edge_index = graph.edge_index[:, :0]  # edges do not matter: the levels hold the neighbours
+    torch.testing.assert_close(net(graph), out)
+    with pytest.raises(ConfigError, match="level_features"):
+        build_backbone("delayed_filter", 18, 3, {"level_features": 5})
