@@ -67,3 +67,12 @@ def test_agent_id_feature_is_optional():
     obs = {"agent_x": torch.zeros(2, 3, 1), "agent_pos": torch.rand(2, 3, 2)}
     graph = EntityGraphBuilder(1, agent_id_feature=True)(obs)
     assert graph.x[:, -1].tolist() == [0, 1, 2, 0, 1, 2]
+
+
+def test_vmas_task_takes_the_knn_topology_from_its_options():
+    from swarmgnn.envs import make_task
+
+    env = make_task("go_to_position", num_envs=3, n_agents=6, topology="knn", knn_k=2)
+    graph = env.graph_builder(env.reset(seed=0))
+    robot_edges = graph.edge_index[:, graph.node_type[graph.edge_index[0]] == 0]
+    assert robot_edges.shape[1] == 3 * 6 * 2  # every robot hears exactly its 2 nearest robots

@@ -20,7 +20,6 @@ class DiscreteActions:
         return torch.randint(0, self.n, shape, device=device, generator=generator)
 
 
-
 @dataclass(frozen=True)
 class ContinuousActions:
     """`dim` real actions per robot in the box [low, high]; a batch is a float tensor `[B, N, dim]`."""

@@ -87,24 +87,17 @@ class EntityGraphBuilder:
         n_landmarks = landmark_x.shape[1]
         nodes_per_env = n + n_landmarks
 
-        robot_block = [
-            agent_x,
-            agent_x.new_zeros(b, n, self.landmark_dim),
-            agent_x.new_ones(b, n, 1),
-            agent_x.new_zeros(b, n, 1),
-        ]
-        landmark_block = [
-            agent_x.new_zeros(b, n_landmarks, self.agent_dim),
-            landmark_x,
-            agent_x.new_zeros(b, n_landmarks, 1),
-            agent_x.new_ones(b, n_landmarks, 1),
-        ]
+        # One preallocated block per node kind instead of concatenating zero blocks.
+        fa, fl = self.agent_dim, self.landmark_dim
+        x = agent_x.new_zeros(b, nodes_per_env, self.node_dim)
+        x[:, :n, :fa] = agent_x
+        x[:, :n, fa + fl] = 1.0
+        if n_landmarks:
+            x[:, n:, fa : fa + fl] = landmark_x
+            x[:, n:, fa + fl + 1] = 1.0
         if self.agent_id_feature:
-            ids = torch.arange(n, device=device, dtype=agent_x.dtype).expand(b, n).unsqueeze(-1)
-            robot_block.append(ids)
-            landmark_block.append(agent_x.new_zeros(b, n_landmarks, 1))
-        x = torch.cat([torch.cat(robot_block, -1), torch.cat(landmark_block, -1)], dim=1)
-        pos = torch.cat([agent_pos, landmark_pos], dim=1)
+            x[:, :n, fa + fl + 2] = torch.arange(n, device=device, dtype=agent_x.dtype)
+        pos = torch.cat([agent_pos, landmark_pos], dim=1) if n_landmarks else agent_pos
 
         if self.topology == "full" and (self.landmark_range is None or n_landmarks == 0):
             edge_index, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device))
@@ -113,7 +106,9 @@ class EntityGraphBuilder:
             _, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device), with_full_edges=False)
         flat_pos = pos.reshape(b * nodes_per_env, 2)
         rel = flat_pos.index_select(0, edge_index[0]) - flat_pos.index_select(0, edge_index[1])
-        edge_attr = torch.cat([rel, torch.hypot(rel[:, 0], rel[:, 1]).unsqueeze(-1)], dim=-1)
+        edge_attr = rel.new_empty(rel.shape[0], EDGE_DIM)
+        edge_attr[:, :2] = rel
+        torch.hypot(rel[:, 0], rel[:, 1], out=edge_attr[:, 2])
         return GraphBatch(
             x=x.reshape(b * nodes_per_env, -1),
             edge_index=edge_index,

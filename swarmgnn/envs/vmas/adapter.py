@@ -29,7 +29,9 @@ class VmasTeamEnv:
         scenario: a swarm scenario instance (fresh; VMAS builds its world).
         num_envs: B. n_agents: N.
         topology, comm_range, landmark_range, agent_id_feature: graph settings
-            (see `EntityGraphBuilder`).
+            (see `EntityGraphBuilder`); `knn_k` is k of the "knn" topology and
+            `max_neighbours` caps each robot's robot neighbours (set them under
+            `task.options` in a config).
         scenario_kwargs: the scenario's own options (goal, rewards, ...).
     """
 
@@ -45,6 +47,8 @@ class VmasTeamEnv:
         comm_range: float = 0.5,
         landmark_range: float | None = None,
         agent_id_feature: bool = False,
+        knn_k: int = 4,
+        max_neighbours: int | None = None,
         **scenario_kwargs: object,
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
@@ -83,6 +87,8 @@ class VmasTeamEnv:
             comm_range=comm_range,
             landmark_range=landmark_range,
             agent_id_feature=agent_id_feature,
+            k=knn_k,
+            max_neighbours=max_neighbours,
         )
         self.metric_names = tuple(scenario.step_metrics())
         self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
