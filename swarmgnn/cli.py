@@ -185,6 +185,44 @@ def render(
     console.print(f"written {path}")
 
 
+@app.command("record-expert")
+def record_expert_cmd(
+    out: Annotated[Path, typer.Option("--out", "-o", help="dataset file to write (torch tensors)")],
+    expert: Annotated[str, typer.Option(help="a registered expert (swarmgnn list)")],
+    transitions: Annotated[int, typer.Option(help="expert-labelled states to record (one env step = 1)")] = 10_000,
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="take the task from this YAML")] = None,
+    task: Annotated[str | None, typer.Option(help="task name (instead of --config)")] = None,
+    overrides: Annotated[list[str] | None, typer.Argument(help="task.KEY=VALUE overrides")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the recorded episodes")] = 0,
+) -> None:
+    """Roll out an expert on a task and save its states and actions as a dataset for `bc`."""
+    from swarmgnn.algos.dataset import record_expert
+    from swarmgnn.experiment.build import build_expert, build_task
+    from swarmgnn.experiment.config import config_from_dict, load_config, merge, parse_overrides
+    from swarmgnn.experts import EXPERTS
+
+    try:
+        for item in overrides or []:
+            if not item.startswith("task."):
+                raise ConfigError("overrides", f"change task settings only (task.KEY=VALUE), got {item!r}")
+        if (config is None) == (task is None):
+            raise ConfigError("--config", "give exactly one of --config FILE and --task NAME")
+        if config is not None:
+            cfg = load_config(config, list(overrides or []))
+        else:
+            cfg = config_from_dict(merge({"task": {"name": task}}, parse_overrides(list(overrides or []))))
+        if expert not in EXPERTS:
+            raise ConfigError("--expert", f"unknown {expert!r}; allowed: {', '.join(EXPERTS.names())}")
+        env = build_task(cfg.task, seed=seed)
+        dataset = record_expert(env, build_expert(expert, env, seed=seed), transitions, seed)
+        dataset.save(out)
+    except SwarmgnnError as err:
+        _fail(err)
+    returns = dataset.returns
+    mean = f"{float(returns.mean()):.1f}" if returns.numel() else "-"
+    console.print(f"written {out}: {len(dataset)} states, {returns.numel()} finished episodes, mean return {mean}")
+
+
 bench_app = typer.Typer(help="speed benchmarks, as ratios against reference runs in the same process")
 app.add_typer(bench_app, name="bench")
 
@@ -206,17 +244,128 @@ def bench_dqn(
     console.print(f"written {out}")
 
 
+@bench_app.command("ppo")
+def bench_ppo(
+    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results (markdown next to it)")] = Path(
+        "docs/results/bench_ppo.json"
+    ),
+    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 5.0,
+    sizes: Annotated[str, typer.Option(help="numbers of environments B")] = "64,256,1024",
+) -> None:
+    """PPO on T1: env-steps/s of batched collection and of updates at each B (1 thread)."""
+    from swarmgnn.experiment.bench_ppo import markdown, run_bench
+
+    try:
+        values = tuple(int(v) for v in sizes.split(",") if v.strip())
+    except ValueError:
+        _fail(ConfigError("--sizes", f"expected comma-separated integers, got {sizes!r}"))
+    if not values or min(values) < 1:
+        _fail(ConfigError("--sizes", f"expected integers >= 1, got {sizes!r}"))
+    if seconds <= 0:
+        _fail(ConfigError("--seconds", f"must be > 0, got {seconds}"))
+    results = run_bench(values, seconds=seconds)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    out.with_suffix(".md").write_text(markdown(results))
+    console.print(markdown(results))
+    console.print(f"written {out} and {out.with_suffix('.md')}")
+
+
+@bench_app.command("graphs")
+def bench_graphs(
+    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results; .md and .png beside it")] = Path(
+        "docs/results/bench_graphs.json"
+    ),
+    repeats: Annotated[int, typer.Option(help="timed calls per method (median)")] = 7,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """Radius-graph build time and peak memory vs N: swarmgnn vs dense torch and scipy's cKDTree."""
+    from swarmgnn.experiment.bench_graphs import run_bench, write_results
+
+    if threads < 1:
+        _fail(ConfigError("--threads", f"must be >= 1, got {threads}"))
+    if repeats < 1:
+        _fail(ConfigError("--repeats", f"must be >= 1, got {repeats}"))
+    results = run_bench(repeats=repeats, threads=threads)
+    for path in write_results(results, out):
+        console.print(f"written {path}")
+
+
+@bench_app.command("models")
+def bench_models(
+    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results; .md and .png beside it")] = Path(
+        "docs/results/bench_models.json"
+    ),
+    sizes: Annotated[str, typer.Option(help="team sizes N")] = "10,100,1000,10000",
+    depths: Annotated[str, typer.Option(help="layers / core steps K")] = "1,2,3,4",
+    overhead_sizes: Annotated[str, typer.Option(help="N of the GAT overhead check")] = "1000,10000",
+    seconds: Annotated[float, typer.Option(help="time budget of one latency measurement")] = 0.5,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """Forward latency of GAT, TransformerConv and GN-MLP vs N and K; gnn GAT vs bare PyG GATConv layers."""
+    from swarmgnn.experiment.bench_models import run_bench, write_results
+
+    try:
+        if threads < 1:
+            raise ConfigError("--threads", f"must be >= 1, got {threads}")
+        values = {}
+        for name, text in (("--sizes", sizes), ("--depths", depths), ("--overhead-sizes", overhead_sizes)):
+            try:
+                values[name] = [int(v) for v in text.split(",") if v.strip()]
+            except ValueError:
+                raise ConfigError(name, f"expected comma-separated integers, got {text!r}") from None
+            if not values[name] or min(values[name]) < 1:
+                raise ConfigError(name, f"expected integers >= 1, got {text!r}")
+    except SwarmgnnError as err:
+        _fail(err)
+    results = run_bench(
+        values["--sizes"], values["--depths"], values["--overhead-sizes"], seconds=seconds, threads=threads
+    )
+    for path in write_results(results, out):
+        console.print(f"written {path}")
+
+
+@bench_app.command("flocking")
+def bench_flocking(
+    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results (markdown next to it)")] = Path(
+        "docs/results/bench_flocking.json"
+    ),
+    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 3.0,
+) -> None:
+    """Point-mass flocking: env + policy robot-steps/s; sparse delayed aggregation vs dense operators."""
+    from swarmgnn.experiment.bench_flocking import markdown, run_bench
+
+    results = run_bench(seconds=seconds)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    out.with_suffix(".md").write_text(markdown(results))
+    console.print(markdown(results))
+    console.print(f"written {out} and {out.with_suffix('.md')}")
+
+
 @app.command("list")
 def list_cmd() -> None:
     """Registered tasks, models, learners and experts."""
     from swarmgnn.algos import LEARNERS
     from swarmgnn.envs import TASKS
     from swarmgnn.experts import EXPERTS
-    from swarmgnn.models import MODELS
+    from swarmgnn.models import BACKBONES, MODELS
+    from swarmgnn.models.actor_critic import ACTOR_CRITIC
 
-    for title, registry in (("tasks", TASKS), ("models", MODELS), ("learners", LEARNERS), ("experts", EXPERTS)):
+    policy_models = [
+        *MODELS.describe(),
+        (ACTOR_CRITIC, "backbone + action head + critic (IPPO/MAPPO); the model of ppo, bc and dagger"),
+    ]
+    sections = (
+        ("tasks", TASKS.describe()),
+        ("models (model.name)", policy_models),
+        ("backbones (model.options.backbone / actor.backbone)", BACKBONES.describe()),
+        ("learners", LEARNERS.describe()),
+        ("experts", EXPERTS.describe()),
+    )
+    for title, entries in sections:
         console.print(f"[bold]{title}[/bold]")
-        for name, description in registry.describe():
+        for name, description in entries:
             console.print(f"  {name:<20} {description}")
 
 

@@ -97,8 +97,10 @@ def evaluate(
 
     Returns `{"sizes": {N: {policy: {"team_return": {mean, ci95, ...}, "metric/...": ...,
     "normalized_return": ...}}}}`; the normalized return (idle = 0, goal-seeking = 1) is
-    given when both baselines are among the policies.
+    given when both baselines are among the policies. Runs with the config's torch thread
+    count, as training does (small batched tensors run faster on one thread here).
     """
+    torch.set_num_threads(config.threads)
     results: dict[str, Any] = {
         "task": config.task.name,
         "task_spec": options_dict(config.task),

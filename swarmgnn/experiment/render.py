@@ -60,6 +60,7 @@ def render_episode(
         except ImportError:
             message = "MP4 needs imageio[ffmpeg] (pip install imageio-ffmpeg); .gif works as is"
             raise ConfigError("--out", message) from None
+    torch.set_num_threads(config.threads)
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
         policy = greedy_policy(load_trained_net(config, run_dir, env))
