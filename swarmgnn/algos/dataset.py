@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from swarmgnn.algos.ring import TensorRing, split_prefix
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
 
@@ -129,7 +130,7 @@ def record_expert(env: TeamEnv, expert: Expert, transitions: int, seed: int) -> 
     )
 
 
-class LabelBuffer:
+class LabelBuffer(TensorRing):
     """A FIFO ring of at most `capacity` labelled states (single-environment rows).
 
     `add` writes B rows at once, overwriting the oldest; it never holds more than `capacity`.
@@ -138,51 +139,16 @@ class LabelBuffer:
     def __init__(self, capacity: int, device: torch.device | str = "cpu") -> None:
         if capacity < 1:
             raise ConfigError("buffer_size", f"must be >= 1, got {capacity}")
-        self.capacity = capacity
-        self.device = torch.device(device)
-        self.storage: dict[str, Tensor] = {}
-        self.position = 0
-        self.size = 0
+        super().__init__(capacity, device)
 
     def add(self, obs: Observation, actions: Tensor) -> None:
         """Add B rows: `obs {key: [B, ...]}`, `actions [B, ...]`."""
-        items = {f"obs/{k}": v for k, v in obs.items()}
-        items["actions"] = actions
-        b = actions.shape[0]
-        if b > self.capacity:  # only the newest `capacity` rows would survive
-            items = {k: v[b - self.capacity :] for k, v in items.items()}
-            b = self.capacity
-        if not self.storage:
-            self.storage = {
-                k: torch.zeros((self.capacity, *v.shape[1:]), dtype=v.dtype, device=self.device)
-                for k, v in items.items()
-            }
-        elif set(items) != set(self.storage):
-            raise ValueError(f"rows with keys {sorted(items)} added to a buffer of {sorted(self.storage)}")
-        index = (self.position + torch.arange(b, device=self.device)) % self.capacity
-        for key, value in items.items():
-            self.storage[key][index] = value.to(self.device)
-        self.position = (self.position + b) % self.capacity
-        self.size = min(self.size + b, self.capacity)
+        self.write({**{f"obs/{k}": v for k, v in obs.items()}, "actions": actions})
 
     def add_dataset(self, dataset: ExpertDataset) -> None:
         self.add(dataset.obs, dataset.actions)
 
     def sample(self, batch_size: int, generator: torch.Generator | None = None) -> tuple[Observation, Tensor]:
         """`batch_size` rows drawn uniformly with replacement: (`obs {key: [M, ...]}`, `actions [M, ...]`)."""
-        if self.size == 0:
-            raise RuntimeError("sampling from an empty buffer")
-        index = torch.randint(0, self.size, (batch_size,), generator=generator).to(self.device)
-        obs = {k[4:]: v[index] for k, v in self.storage.items() if k.startswith("obs/")}
-        return obs, self.storage["actions"][index]
-
-    def __len__(self) -> int:
-        return self.size
-
-    def state_dict(self) -> dict[str, object]:
-        return {"storage": dict(self.storage), "position": self.position, "size": self.size}
-
-    def load_state_dict(self, state: dict[str, object]) -> None:
-        self.storage = {k: v.to(self.device) for k, v in state["storage"].items()}  # type: ignore[union-attr]
-        self.position = int(state["position"])  # type: ignore[arg-type]
-        self.size = int(state["size"])  # type: ignore[arg-type]
+        picked = self.draw(batch_size, generator)
+        return split_prefix(picked, "obs/"), picked["actions"]

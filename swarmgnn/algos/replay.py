@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from swarmgnn.algos.ring import TensorRing, split_prefix
 from swarmgnn.core.env import Observation
 
 
@@ -25,21 +26,8 @@ class TransitionBatch:
     steps: Tensor
 
 
-class ReplayBuffer:
+class ReplayBuffer(TensorRing):
     """Holds up to `capacity` single-environment transitions; a batched add writes B at once."""
-
-    def __init__(self, capacity: int, device: torch.device) -> None:
-        self.capacity = capacity
-        self.device = device
-        self.storage: dict[str, Tensor] = {}
-        self.position = 0
-        self.size = 0
-
-    def _allocate(self, items: dict[str, Tensor]) -> None:
-        self.storage = {
-            key: torch.zeros((self.capacity, *value.shape[1:]), dtype=value.dtype, device=self.device)
-            for key, value in items.items()
-        }
 
     def add(
         self,
@@ -56,39 +44,23 @@ class ReplayBuffer:
         items = {f"obs/{k}": v for k, v in obs.items()}
         items.update({f"next_obs/{k}": v for k, v in next_obs.items()})
         items.update({"actions": actions, "rewards": rewards, "terminated": terminated, "steps": steps})
-        if not self.storage:
-            self._allocate(items)
-        b = actions.shape[0]
-        index = (self.position + torch.arange(b, device=self.device)) % self.capacity
-        for key, value in items.items():
-            self.storage[key][index] = value.to(self.device)
-        self.position = (self.position + b) % self.capacity
-        self.size = min(self.size + b, self.capacity)
+        self.write(items)
 
     def sample(self, batch_size: int) -> TransitionBatch:
-        index = torch.randint(0, self.size, (batch_size,), device=self.device)
-        picked = {key: value[index] for key, value in self.storage.items()}
+        picked = self.draw(batch_size)
         return TransitionBatch(
-            obs={k[4:]: v for k, v in picked.items() if k.startswith("obs/")},
+            obs=split_prefix(picked, "obs/"),
             actions=picked["actions"],
             rewards=picked["rewards"],
-            next_obs={k[9:]: v for k, v in picked.items() if k.startswith("next_obs/")},
+            next_obs=split_prefix(picked, "next_obs/"),
             terminated=picked["terminated"],
             steps=picked["steps"],
         )
 
-    def __len__(self) -> int:
-        return self.size
-
-    def state_dict(self) -> dict[str, object]:
-        return {"storage": dict(self.storage), "position": self.position, "size": self.size}
-
     def load_state_dict(self, state: dict[str, object]) -> None:
-        self.storage = {k: v.to(self.device) for k, v in state["storage"].items()}  # type: ignore[union-attr]
+        super().load_state_dict(state)
         if self.storage and "steps" not in self.storage:  # buffers saved before n-step returns existed
             self.storage["steps"] = torch.ones(self.capacity, dtype=torch.long, device=self.device)
-        self.position = int(state["position"])  # type: ignore[arg-type]
-        self.size = int(state["size"])  # type: ignore[arg-type]
 
 
 class NStepWindow:
