@@ -24,19 +24,10 @@ from swarmgnn.algos.dqn import DQN, DQNConfig
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.stats import normalized
+from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.models import build_model
 
 N_AGENTS = 5
-
-
-def _timed(fn: Any, seconds: float, min_iters: int = 3) -> tuple[int, float]:
-    """Calls `fn` until `seconds` have passed (at least `min_iters` times); (calls, elapsed)."""
-    fn()  # warm-up
-    count, start = 0, time.perf_counter()
-    while count < min_iters or time.perf_counter() - start < seconds:
-        fn()
-        count += 1
-    return count, time.perf_counter() - start
 
 
 class ThesisStyleReference:
@@ -135,12 +126,12 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
         "n_agents": N_AGENTS,
     }
     ref = ThesisStyleReference(build_model("gat_q", 8, 3, 9, {}))
-    calls, elapsed = _timed(ref.collect_step, seconds)
+    calls, elapsed = timed_calls(ref.collect_step, seconds)
     ref_collect = calls * N_AGENTS / elapsed
     collection = {"reference_robot_steps_per_s": ref_collect}
     for b in (32, 256):
         dqn = _swarmgnn_dqn(b)
-        calls, elapsed = _timed(lambda d=dqn: d.iterate(), seconds)
+        calls, elapsed = timed_calls(lambda d=dqn: d.iterate(), seconds)
         rate = calls * b * N_AGENTS / elapsed
         collection[f"swarmgnn_B{b}_robot_steps_per_s"] = rate
         collection[f"ratio_B{b}"] = rate / ref_collect
@@ -148,12 +139,12 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
 
     while len(ref.memory) < 1000:
         ref.collect_step()
-    calls, elapsed = _timed(ref.update, seconds)
+    calls, elapsed = timed_calls(ref.update, seconds)
     ref_updates = calls * 256 / elapsed
     dqn = _swarmgnn_dqn(32)
     while len(dqn.buffer) < 1000:
         dqn.iterate()
-    calls, elapsed = _timed(dqn.update, seconds)
+    calls, elapsed = timed_calls(dqn.update, seconds)
     ours = calls * 256 / elapsed
     results["updates"] = {
         "batch_size": 256,
@@ -164,7 +155,7 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
 
     env = make_task("go_to_position", num_envs=256, n_agents=12, seed=0)
     obs = env.reset(seed=0)
-    calls, elapsed = _timed(lambda: env.graph_builder(obs), seconds / 2, min_iters=100)
+    calls, elapsed = timed_calls(lambda: env.graph_builder(obs), seconds / 2, min_iters=100)
     results["graph_build_B256_N12_ms"] = 1000 * elapsed / calls
     if time_to_target:
         results["time_to_target"] = _race(cap_minutes)

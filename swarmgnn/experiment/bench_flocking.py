@@ -17,30 +17,19 @@ from __future__ import annotations
 import os
 import platform
 import resource
-import time
-from collections.abc import Callable
 from typing import Any
 
 import torch
 from torch import Tensor
 
 from swarmgnn.envs import make_task
+from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step
 from swarmgnn.graphs.neighbours import radius_edges
 from swarmgnn.models.actor_critic import build_actor_critic
 
 LEVELS = 3
 FEATURES = 6
-
-
-def _timed(fn: Callable[[], object], seconds: float, min_iters: int = 3) -> tuple[int, float]:
-    """Calls `fn` until `seconds` have passed (at least `min_iters` times) after one warm-up; (calls, elapsed)."""
-    fn()
-    count, start = 0, time.perf_counter()
-    while count < min_iters or time.perf_counter() - start < seconds:
-        fn()
-        count += 1
-    return count, time.perf_counter() - start
 
 
 def _machine() -> dict[str, Any]:
@@ -69,9 +58,9 @@ def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any
     def env_only() -> None:
         env.step(zeros)
 
-    steps_p, t_p = _timed(with_policy, seconds)
-    steps_e, t_e = _timed(env_only, seconds)
-    resets, t_r = _timed(lambda: env.reset(seed=1), 0.0, min_iters=3)
+    steps_p, t_p = timed_calls(with_policy, seconds)
+    steps_e, t_e = timed_calls(env_only, seconds)
+    resets, t_r = timed_calls(lambda: env.reset(seed=1), 0.0, min_iters=3)
     robots = num_envs * n_agents
     return {
         "num_envs": num_envs,
@@ -136,7 +125,7 @@ def aggregation_speed(n_agents: int, seconds: float, radius: float = 1.0) -> dic
         ("sparse_given_graph", sparse_aggregate_only),
         ("dense_given_operator", dense_aggregate_only),
     ):
-        calls, elapsed = _timed(fn, seconds)
+        calls, elapsed = timed_calls(fn, seconds)
         out[f"{name}_ms"] = 1000 * elapsed / calls
     state_bytes = _nbytes(dense_state)
     out["sparse_bytes"] = state_bytes + _nbytes(edges)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import platform
-import time
 from typing import Any
 
 import torch
@@ -20,6 +19,7 @@ import torch
 from swarmgnn.algos.ppo import PPO, PPOConfig
 from swarmgnn.algos.rollout import collect
 from swarmgnn.envs import make_task
+from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.models.actor_critic import build_actor_critic
 
 N_AGENTS = 5
@@ -30,16 +30,6 @@ MODEL = {
     "head": {"hidden": [32]},
     "value_hidden": [32],
 }
-
-
-def _repeat(fn: Any, seconds: float, min_iters: int = 2) -> tuple[int, float]:
-    """Calls `fn` (after one warm-up call) until `seconds` have passed, at least `min_iters` times."""
-    fn()
-    count, start = 0, time.perf_counter()
-    while count < min_iters or time.perf_counter() - start < seconds:
-        fn()
-        count += 1
-    return count, time.perf_counter() - start
 
 
 def bench_size(num_envs: int, rollout_steps: int, minibatch_size: int, seconds: float) -> dict[str, float]:
@@ -60,11 +50,11 @@ def bench_size(num_envs: int, rollout_steps: int, minibatch_size: int, seconds: 
         for _ in range(rollout_steps):
             env.step(env.action_space.sample((num_envs, N_AGENTS)))
 
-    calls, elapsed = _repeat(collect_once, seconds)
+    calls, elapsed = timed_calls(collect_once, seconds, min_iters=2)
     collect_rate = calls * steps / elapsed
-    calls, elapsed = _repeat(env_only, seconds)
+    calls, elapsed = timed_calls(env_only, seconds, min_iters=2)
     env_rate = calls * steps / elapsed
-    calls, elapsed = _repeat(lambda: ppo.update(state["rollout"]), seconds)
+    calls, elapsed = timed_calls(lambda: ppo.update(state["rollout"]), seconds, min_iters=2)
     update_rate = calls * steps / elapsed
     return {
         "num_envs": num_envs,

@@ -83,18 +83,9 @@ def _conv(config: GNNConfig, in_dim: int, out_dim: int, edge_dim: int) -> nn.Mod
         return GCNConv(in_dim, out_dim, add_self_loops=config.self_loops)
     if config.conv == "graphconv":
         return GraphConv(in_dim, out_dim, aggr=config.aggr)
-    if config.conv == "gat":
-        return GATConv(
-            in_dim,
-            out_dim,
-            heads=config.heads,
-            concat=False,
-            add_self_loops=False,  # added once by the backbone
-            edge_dim=edge,
-            residual=config.residual,
-        )
-    if config.conv == "gatv2":
-        return GATv2Conv(
+    if config.conv in ("gat", "gatv2"):
+        attention = GATConv if config.conv == "gat" else GATv2Conv
+        return attention(
             in_dim,
             out_dim,
             heads=config.heads,
