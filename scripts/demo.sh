@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: train GAT + DQN on go-to-position with 5 robots, then evaluate it
-# against the random, idle and goal-seeking baselines and print the table.
+# against the random, idle and goal-seeking baselines and print the table. The policy
+# evaluated is the best one training validated (checkpoints/best.pt), as in docs/results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup_env.sh
@@ -10,4 +11,6 @@ if [ -f "$run/checkpoints/last.pt" ]; then
 else
   .venv/bin/swarmgnn train --config configs/t1_go_to_position.yaml --out "$run"
 fi
-.venv/bin/swarmgnn eval "$run" --episodes 100
+checkpoint="$run/checkpoints/best.pt"
+[ -f "$checkpoint" ] || checkpoint="$run/checkpoints/last.pt"
+.venv/bin/swarmgnn eval "$run" --episodes 100 --checkpoint "$checkpoint"
