@@ -11,7 +11,7 @@ from torch import Tensor
 from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.graphs.neighbours import knn_edges, radius_edges_with_stats, use_dense, warn_dropped
+from swarmgnn.graphs.neighbours import edge_features, knn_edges, radius_edges_with_stats, use_dense, warn_dropped
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
 
 TOPOLOGIES = ("full", "radius", "knn")
@@ -105,14 +105,10 @@ class EntityGraphBuilder:
             edge_index = self._edges_by_distance(agent_pos, landmark_pos, nodes_per_env)
             _, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device), with_full_edges=False)
         flat_pos = pos.reshape(b * nodes_per_env, 2)
-        rel = flat_pos.index_select(0, edge_index[0]) - flat_pos.index_select(0, edge_index[1])
-        edge_attr = rel.new_empty(rel.shape[0], EDGE_DIM)
-        edge_attr[:, :2] = rel
-        torch.hypot(rel[:, 0], rel[:, 1], out=edge_attr[:, 2])
         return GraphBatch(
             x=x.reshape(b * nodes_per_env, -1),
             edge_index=edge_index,
-            edge_attr=edge_attr,
+            edge_attr=edge_features(flat_pos, edge_index),
             pos=flat_pos,
             batch=batch,
             node_type=node_type,

@@ -542,11 +542,17 @@ def edge_features(pos: Tensor, edge_index: Tensor, vel: Tensor | None = None) ->
         `[E, D + 1]`, or `[E, 2 D + 1]` with `vel`.
     """
     src, dst = edge_index[0], edge_index[1]
+    d = pos.shape[-1]
     rel = pos.index_select(0, src) - pos.index_select(0, dst)
-    parts = [rel, torch.linalg.vector_norm(rel, dim=-1, keepdim=True)]
+    out = rel.new_empty(rel.shape[0], 2 * d + 1 if vel is not None else d + 1)
+    out[:, :d] = rel
+    if d == 2:  # hypot is several times faster than vector_norm on the CPU here
+        torch.hypot(rel[:, 0], rel[:, 1], out=out[:, 2])
+    else:
+        out[:, d] = torch.linalg.vector_norm(rel, dim=-1)
     if vel is not None:
-        parts.append(vel.index_select(0, src) - vel.index_select(0, dst))
-    return torch.cat(parts, dim=-1)
+        torch.sub(vel.index_select(0, src), vel.index_select(0, dst), out=out[:, d + 1 :])
+    return out
 
 
 def build_graph(

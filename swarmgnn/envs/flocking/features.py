@@ -12,6 +12,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from swarmgnn.graphs.neighbours import knn_edges
+
 OBS_DIM = 6
 MIN_DIST_SQ = 1e-4  # distances below 0.01 are treated as 0.01 in the 1/d^2, 1/d^4 terms
 
@@ -69,18 +71,16 @@ def is_connected(edge_index: Tensor, num_envs: int, n_agents: int) -> Tensor:
     return (per_env == per_env[:, :1]).all(dim=1)
 
 
-def nearest_distances(pos: Tensor, chunk: int = 1024) -> Tensor:
+def nearest_distances(pos: Tensor) -> Tensor:
     """Distance from each robot to its nearest other robot `[B, N]` (inf for N = 1).
 
-    Dense in chunks of robots: O(B * N^2) time, O(B * chunk * N) memory; used at
-    episode ends only, not on the hot path.
+    From the 1-nearest-neighbour graph (`knn_edges`: a cell list for large teams), so the
+    cost grows with N, not N^2.
     """
-    b, n, _ = pos.shape
-    out = []
-    idx = torch.arange(n, device=pos.device)
-    for start in range(0, n, chunk):
-        block = torch.cdist(pos[:, start : start + chunk], pos)
-        rows = idx[start : start + chunk]
-        block[:, torch.arange(rows.numel(), device=pos.device), rows] = float("inf")
-        out.append(block.min(dim=-1).values)
-    return torch.cat(out, dim=1)
+    b, n, d = pos.shape
+    out = pos.new_full((b * n,), float("inf"))
+    if n > 1:
+        edges = knn_edges(pos, 1)  # exactly one source per target
+        flat = pos.reshape(b * n, d)
+        out[edges[1]] = torch.linalg.vector_norm(flat[edges[0]] - flat[edges[1]], dim=-1)
+    return out.view(b, n)
