@@ -25,6 +25,21 @@ from torch import Tensor
 from swarmgnn.core.errors import ConfigError
 
 
+def incoming_mean(edge_values: Tensor, edge_index: Tensor, num_nodes: int) -> Tensor:
+    """Mean of per-edge values over each node's incoming edges.
+
+    Args:
+        edge_values: `[E, C]`, one row per edge of `edge_index [2, E]` (source, target).
+        num_nodes: V.
+    Returns:
+        `[V, C]`; zeros for nodes without incoming edges.
+    """
+    dst = edge_index[1]
+    total = edge_values.new_zeros(num_nodes, edge_values.shape[1]).index_add_(0, dst, edge_values)
+    degree = edge_values.new_zeros(num_nodes).index_add_(0, dst, torch.ones_like(dst, dtype=edge_values.dtype))
+    return total / degree.clamp_min(1.0).unsqueeze(-1)
+
+
 def neighbour_mean(values: Tensor, edge_index: Tensor) -> Tensor:
     """Mean over each node's in-neighbours (sources of its incoming edges).
 
@@ -34,11 +49,7 @@ def neighbour_mean(values: Tensor, edge_index: Tensor) -> Tensor:
     Returns:
         `[V, C]`; zeros for nodes without incoming edges.
     """
-    src, dst = edge_index[0], edge_index[1]
-    total = torch.zeros_like(values).index_add_(0, dst, values.index_select(0, src))
-    degree = torch.zeros(values.shape[0], device=values.device, dtype=values.dtype)
-    degree.index_add_(0, dst, torch.ones_like(dst, dtype=values.dtype))
-    return total / degree.clamp_min(1.0).unsqueeze(-1)
+    return incoming_mean(values.index_select(0, edge_index[0]), edge_index, values.shape[0])
 
 
 class DelayedAggregation:

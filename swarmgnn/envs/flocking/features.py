@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from swarmgnn.graphs.delayed import incoming_mean
 from swarmgnn.graphs.neighbours import knn_edges
 
 OBS_DIM = 6
@@ -34,11 +35,7 @@ def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor) -> Tensor:
     d2 = (dp * dp).sum(-1, keepdim=True).clamp_min(MIN_DIST_SQ)
     inv4, inv2 = dp / d2**2, dp / d2
     per_edge = torch.stack([dv[:, 0], inv4[:, 0], inv2[:, 0], dv[:, 1], inv4[:, 1], inv2[:, 1]], dim=-1)
-    total = torch.zeros(b * n, OBS_DIM, device=pos.device, dtype=pos.dtype).index_add_(0, dst, per_edge)
-    degree = torch.zeros(b * n, device=pos.device, dtype=pos.dtype).index_add_(
-        0, dst, torch.ones_like(dst, dtype=pos.dtype)
-    )
-    return (total / degree.clamp_min(1.0).unsqueeze(-1)).view(b, n, OBS_DIM)
+    return incoming_mean(per_edge, edge_index, b * n).view(b, n, OBS_DIM)
 
 
 def velocity_variance(vel: Tensor) -> Tensor:
