@@ -14,6 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from swarmgnn.algos.optim import check_optimizer, make_optimizer
 from swarmgnn.algos.replay import NStepWindow, ReplayBuffer
 from swarmgnn.algos.schedules import EpsilonSchedule
 from swarmgnn.core.env import Expert, Observation, TeamEnv
@@ -61,11 +62,7 @@ class DQNConfig:
             raise ConfigError("learner.tau", f"must be in (0, 1] or null, got {self.tau}")
         if not 0 <= self.expert_fraction <= 1:
             raise ConfigError("learner.expert_fraction", f"must be in [0, 1], got {self.expert_fraction}")
-        if self.optimizer not in OPTIMIZERS:
-            raise ConfigError("learner.optimizer", f"unknown {self.optimizer!r}; allowed: {', '.join(OPTIMIZERS)}")
-
-
-OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam}
+        check_optimizer(self.optimizer)
 
 
 class DQN:
@@ -97,7 +94,7 @@ class DQN:
         self.config = config
         self.q_net = q_net
         self.target_net = copy.deepcopy(q_net).requires_grad_(False)
-        self.optimizer = OPTIMIZERS[config.optimizer](q_net.parameters(), lr=config.lr)
+        self.optimizer = make_optimizer(config.optimizer, q_net.parameters(), config.lr)
         self.buffer = ReplayBuffer(config.buffer_size, env.device)
         self.window = NStepWindow(config.n_step, config.gamma)
         self.epsilon = EpsilonSchedule(

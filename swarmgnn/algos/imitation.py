@@ -22,12 +22,12 @@ from torch import Tensor, nn
 from torch.distributions import Distribution
 
 from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
+from swarmgnn.algos.optim import check_optimizer, make_optimizer
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
 
-OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 MIXTURES = ("env", "robot")
 LEARNER_ACTIONS = ("mode", "sample")
 
@@ -76,8 +76,7 @@ def _check_common(config: BCConfig | DAggerConfig) -> None:
         raise ConfigError("learner.lr", f"must be > 0, got {config.lr}")
     if config.grad_clip <= 0:
         raise ConfigError("learner.grad_clip", f"must be > 0, got {config.grad_clip}")
-    if config.optimizer not in OPTIMIZERS:
-        raise ConfigError("learner.optimizer", f"unknown {config.optimizer!r}; allowed: {', '.join(OPTIMIZERS)}")
+    check_optimizer(config.optimizer)
     if config.learner_action not in LEARNER_ACTIONS:
         raise ConfigError(
             "learner.learner_action", f"unknown {config.learner_action!r}; allowed: {', '.join(LEARNER_ACTIONS)}"
@@ -93,7 +92,7 @@ class _Imitation:
         self.env = env
         self.policy = policy
         self.config = config
-        self.optimizer = OPTIMIZERS[config.optimizer](policy.parameters(), lr=config.lr)
+        self.optimizer = make_optimizer(config.optimizer, policy.parameters(), config.lr)
         self.buffer = LabelBuffer(capacity, env.device)
         self.generator = torch.Generator()
         self.transitions = 0
