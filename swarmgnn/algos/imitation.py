@@ -69,9 +69,8 @@ def beta_schedule(rounds: int, start: float, decay: float, floor: float) -> floa
 
 
 def _check_common(config: BCConfig | DAggerConfig) -> None:
-    for name in ("batch_size",):
-        if getattr(config, name) < 1:
-            raise ConfigError(f"learner.{name}", f"must be >= 1, got {getattr(config, name)}")
+    if config.batch_size < 1:
+        raise ConfigError("learner.batch_size", f"must be >= 1, got {config.batch_size}")
     if config.lr <= 0:
         raise ConfigError("learner.lr", f"must be > 0, got {config.lr}")
     if config.grad_clip <= 0:
