@@ -2,6 +2,9 @@
 brute-force Python references on random and adversarial layouts."""
 
 import itertools
+import subprocess
+import sys
+import threading
 import warnings
 
 import pytest
@@ -63,14 +66,25 @@ def assert_sorted(edge_index):
     assert torch.equal(key, key.sort().values), "edges must be sorted by target, then source"
 
 
+def vectorized_cells(pos, radius, **kwargs):
+    """The cell list without the compiled kernel (the code other devices run)."""
+    neighbours.COMPILED_ON_CPU = False
+    try:
+        return radius_edges(pos, radius, method="cells", **kwargs)
+    finally:
+        neighbours.COMPILED_ON_CPU = True
+
+
 def check_radius(pos, radius, loop=False):
     expected = brute_radius(pos, radius, loop)
     results = [radius_edges(pos, radius, loop=loop, method=m) for m in ("dense", "cells", "auto")]
+    results.append(vectorized_cells(pos, radius, loop=loop))
     for edge_index in results:
         assert edge_index.dtype == torch.long and edge_index.shape[0] == 2
         assert as_set(edge_index) == expected
         assert_sorted(edge_index)
-    assert torch.equal(results[0], results[1])  # same order too
+    for other in results[1:]:
+        assert torch.equal(results[0], other)  # same order too
     return expected
 
 
@@ -116,7 +130,8 @@ def test_radius_adversarial_layouts():
 
 
 def test_torch_only_paths_give_the_same_edges(monkeypatch):
-    """The numpy shortcuts on the CPU and the pure-torch code (used on other devices) agree."""
+    """The compiled cell list and numpy shortcuts on the CPU and the pure-torch code (used on
+    other devices) agree."""
     g = torch.Generator().manual_seed(7)
     pos = torch.rand(3, 80, 2, generator=g) * 4.0
     pos[1, :20] = 0.5  # duplicates
@@ -131,6 +146,7 @@ def test_torch_only_paths_give_the_same_edges(monkeypatch):
     ]
     with_numpy = [f() for f in cases]
     monkeypatch.setattr(neighbours, "NUMPY_ON_CPU", False)
+    monkeypatch.setattr(neighbours, "COMPILED_ON_CPU", False)
     for f, expected in zip(cases, with_numpy, strict=True):
         assert torch.equal(f(), expected)
     assert as_set(with_numpy[0]) == brute_radius(pos, 0.5)
@@ -144,6 +160,67 @@ def test_radius_large_random_cells_equal_dense():
     dense = radius_edges(pos, 0.5, method="dense")
     cells = radius_edges(pos, 0.5, method="cells")
     assert torch.equal(dense, cells) and dense.shape[1] > 1000
+
+
+@pytest.mark.parametrize("dim,loop", [(2, False), (3, True), (1, False)])
+def test_compiled_cell_list_on_threads_equals_dense(monkeypatch, dim, loop):
+    """The compiled search split over threads (blocks of cell order run in parallel) gives the
+    one-thread result, which is dense's; clustered robots make the blocks unequal."""
+    g = torch.Generator().manual_seed(dim)
+    pos = torch.rand(2, 1500, dim, generator=g) * 6.0
+    pos[0, :400] *= 0.05  # a crowded corner
+    pos = pos.double() if dim == 3 else pos
+    dense = radius_edges(pos, 0.4, method="dense", loop=loop)
+    monkeypatch.setattr(neighbours, "PARALLEL_MIN_NODES", 1)
+    threads = torch.get_num_threads()
+    try:
+        for n_threads in (1, 2):
+            torch.set_num_threads(n_threads)
+            assert torch.equal(radius_edges(pos, 0.4, method="cells", loop=loop), dense)
+    finally:
+        torch.set_num_threads(threads)
+    assert dense.shape[1] > 2 * 3000
+
+
+def test_compiled_cell_list_reuses_its_workspace_safely():
+    """Scratch arrays are kept between calls: a small call after a large one (stale entries
+    beyond its sizes), another dtype and D, and two Python threads at once all stay exact."""
+    g = torch.Generator().manual_seed(11)
+    layouts = [
+        (torch.rand(1, 6000, 2, generator=g) * 25.0, 0.5),
+        (torch.rand(3, 40, 2, generator=g) * 2.0, 0.5),
+        (torch.rand(2, 300, 3, generator=g).double() * 2.0, 0.3),
+        (torch.rand(1, 5000, 2, generator=g) * 0.5, 0.02),  # denser than the first
+    ]
+    expected = [radius_edges(p, r, method="dense") for p, r in layouts]
+    for (p, r), want in zip(layouts, expected, strict=True):
+        assert torch.equal(radius_edges(p, r, method="cells"), want)
+    results: dict[int, list[torch.Tensor]] = {}
+
+    def build(worker: int) -> None:
+        results[worker] = [radius_edges(p, r, method="cells") for p, r in layouts * 3]
+
+    threads = [threading.Thread(target=build, args=(w,)) for w in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for got in results.values():
+        assert all(torch.equal(a, b) for a, b in zip(got, expected * 3, strict=True))
+
+
+def test_compiled_cell_list_keeps_torchs_thread_count():
+    """numba's OpenMP pool shares torch's runtime; starting it must not change torch's setting
+    (a fresh process, so the pool really starts here)."""
+    code = (
+        "import torch\n"
+        "from swarmgnn.graphs import radius_edges\n"
+        "torch.set_num_threads(1)\n"
+        "radius_edges(torch.rand(1, 5000, 2) * 40, 1.0, method='cells')\n"
+        "print(torch.get_num_threads())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "1"
 
 
 def test_empty_and_single_node_inputs():

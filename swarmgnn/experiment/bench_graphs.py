@@ -28,12 +28,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import scipy
 import torch
 from scipy.spatial import cKDTree
 from torch import Tensor
 
+from swarmgnn.graphs import cell_kernel
 from swarmgnn.graphs.neighbours import radius_edges, use_dense
 
 RADIUS = 1.0
@@ -41,7 +43,20 @@ NEIGHBOURS = 6.0
 SINGLE = (100, 1_000, 10_000, 100_000)
 BATCHED = ((256, 12), (1024, 5))
 # Crossover sweep for `auto`: swarmgnn's dense vs cell-list builder.
-CROSSOVER = ((1, 50), (1, 100), (1, 200), (1, 400), (1, 800), (64, 12), (64, 25), (64, 50), (64, 100))
+CROSSOVER = (
+    (1, 50),
+    (1, 100),
+    (1, 130),
+    (1, 200),
+    (1, 400),
+    (64, 12),
+    (64, 25),
+    (64, 35),
+    (64, 50),
+    (64, 100),
+    (256, 25),
+    (256, 35),
+)
 DENSE_LIMIT_BYTES = 2 * 1024**3  # the dense reference holds ~5 bytes per pair (distance + mask)
 SLOW_CALL_S = 0.5  # methods slower than this get at most 3 timed calls
 MAX_ROUNDS = 200
@@ -137,6 +152,8 @@ def _time_interleaved(fns: dict[str, Callable[[], Any]], repeats: int) -> tuple[
 
 
 def _case(b: int, n: int, repeats: int) -> dict[str, Any]:
+    scratch = cell_kernel.workspace()
+    scratch.clear()  # so that what it holds afterwards is this case's
     pos = positions(b, n)
     fns: dict[str, Callable[[], Any]] = {
         "swarmgnn": lambda: swarmgnn_builder(pos, RADIUS),
@@ -170,6 +187,7 @@ def _case(b: int, n: int, repeats: int) -> dict[str, Any]:
         "time_ms": ms,
         "cpu_ms": cpu_ms,
         "peak_mib": memory,
+        "kept_scratch_mib": scratch.nbytes() / 1024**2,
         "ratio_vs_kdtree": ms["swarmgnn"] / ms["kdtree"],
         "ratio_vs_dense": ms["swarmgnn"] / ms["dense"] if "dense" in ms else None,
         "cpu_ratio_vs_kdtree": cpu_ms["swarmgnn"] / max(cpu_ms["kdtree"], 1e-9),
@@ -209,6 +227,8 @@ def run_bench(repeats: int = 7, threads: int = 1) -> dict[str, Any]:
             "torch": torch.__version__,
             "numpy": np.__version__,
             "scipy": scipy.__version__,
+            "numba": numba.__version__,
+            "numba_threading_layer": _numba_layer(),
             "torch_threads": torch.get_num_threads(),
             "loadavg_before": list(load_before),
             "loadavg_after": list(load_after),
@@ -218,6 +238,13 @@ def run_bench(repeats: int = 7, threads: int = 1) -> dict[str, Any]:
         "cases": cases,
         "crossover": crossover,
     }
+
+
+def _numba_layer() -> str | None:
+    try:
+        return numba.threading_layer()
+    except ValueError:  # no parallel kernel ran
+        return None
 
 
 def _fmt(value: float | None, digits: int = 2) -> str:
@@ -234,7 +261,8 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         f"   # writes {json_name}, this page and {png_name}",
         "",
         f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']}, numpy {m['numpy']}, "
-        f"scipy {m['scipy']}, {m['torch_threads']} torch thread(s). Load average "
+        f"scipy {m['scipy']}, numba {m.get('numba', '?')}, {m['torch_threads']} torch thread(s) (the "
+        "compiled cell list uses as many, from 4,096 nodes; cKDTree's `query_pairs` has one). Load average "
         f"{m['loadavg_before'][0]:.2f} before and {m['loadavg_after'][0]:.2f} after the run"
         + (
             ": **other processes were running**, so absolute times are inflated; the ratios compare"
@@ -244,12 +272,14 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         ),
         "",
         "Radius graph, r = 1, robots uniform in a square sized for about 6 neighbours each. "
-        "swarmgnn is `radius_edges(pos, r)` (method `auto`); its output is sorted by target then "
-        "source. dense = `torch.cdist` (exact mode) + `nonzero`; cKDTree = `query_pairs(r, "
+        "swarmgnn is `radius_edges(pos, r)` (method `auto`: dense, or the cell list compiled with numba); "
+        "its output is sorted by target then source. dense = `torch.cdist` (exact mode) + `nonzero`; "
+        "cKDTree = `query_pairs(r, "
         "output_type='ndarray')` per environment, tree build and conversion to a two-way torch "
         "`edge_index` included (unsorted). Times: median ms per call (at least the given repeats; "
         "more for fast calls, up to 200). Peak: growth of the resident "
-        "set during one call (MiB; below ~1 MiB is allocator noise).",
+        "set during one call (MiB; below ~1 MiB is allocator noise); for swarmgnn also the scratch "
+        "memory its cell list keeps between calls (+ kept).",
         "",
         "| B x N | edges | auto | swarmgnn ms | dense ms | cKDTree ms | vs cKDTree | vs dense | "
         f"peak MiB (ours / dense / cKDTree) | goal{' (judged on CPU time, see below)' if busy else ''} |",
@@ -269,12 +299,13 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         else:
             goal = ""
         dense_ms = _fmt(t.get("dense")) if "dense" in t else f"skipped ({c['dense_skipped']})"
+        kept = f" + {c['kept_scratch_mib']:.1f} kept" if c.get("kept_scratch_mib") else ""
         agree = "" if c["edge_counts_agree"] and c["identical_to_dense"] is not False else " (MISMATCH)"
         lines.append(
             f"| {c['B']} x {c['N']:,} | {c['edges']['swarmgnn']:,}{agree} | {c['auto_method']} | "
             f"{_fmt(t['swarmgnn'])} | {dense_ms} | {_fmt(t['kdtree'])} | {c['ratio_vs_kdtree']:.2f}x | "
             f"{_fmt(c['ratio_vs_dense'])}{'x' if c['ratio_vs_dense'] is not None else ''} | "
-            f"{_fmt(p.get('swarmgnn'), 1)} / {_fmt(p.get('dense'), 1)} / {_fmt(p.get('kdtree'), 1)} | {goal} |"
+            f"{_fmt(p.get('swarmgnn'), 1)}{kept} / {_fmt(p.get('dense'), 1)} / {_fmt(p.get('kdtree'), 1)} | {goal} |"
         )
     if busy:
         lines += [
@@ -300,10 +331,10 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         + ("yes." if all(c["identical_to_dense"] in (True, None) for c in results["cases"]) else "NO."),
         "",
         "Notes: the goals are issue 3's (on the 2-core machine: for N >= 10,000 under 20 ms and "
-        "within 1.5x of cKDTree; for the batched small graphs within 1.1x of dense). Under 20 ms is "
-        "out of reach at N = 100,000 for cKDTree too (about 600,000 edges), so the ratio is the "
-        "meaningful figure there. swarmgnn's output is sorted by (target, source); the cKDTree "
-        "reference's is not, so swarmgnn does an extra sort of all edges. The batched cases run "
+        "within 1.5x of cKDTree; for the batched small graphs within 1.1x of dense). swarmgnn's output "
+        "is sorted by (target, source) (each target's short list is ordered in place, no sort of all "
+        "edges); the cKDTree reference's is not sorted. Peak memory of swarmgnn is mostly its output: "
+        "the cell list's scratch arrays are kept between calls and reused. The batched cases run "
         "swarmgnn's dense path (`auto`), which is the reference's algorithm with squared distances "
         "and numpy's nonzero on the CPU.",
         "",
@@ -323,7 +354,7 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         )
     lines += [
         "",
-        "`auto` uses dense while B N^2 <= 40,000 + 50 B N (`swarmgnn.graphs.neighbours.use_dense`).",
+        "`auto` uses dense while B N^2 <= 12,500 + 30 B N (`swarmgnn.graphs.neighbours.use_dense`).",
         "",
     ]
     return "\n".join(lines)

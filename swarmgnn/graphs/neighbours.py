@@ -8,7 +8,10 @@ Two exact radius algorithms:
 
 - **dense**: all pairs of each environment, O(B N^2) time and memory; the fastest for small
   teams (the swarm tasks: 256 x 12, 1024 x 5).
-- **cells**: a cell list. Nodes are sorted once by (environment, cell, id), with cells a hair
+- **cells**: a cell list. On the CPU it is compiled (numba, `cell_kernel`): cells a hair wider
+  than r, one pass over each target's 3^D block in cell order, each target's list ordered in
+  place; no sort of the edges. Elsewhere (and for D > 3) it is vectorized torch: nodes are
+  sorted once by (environment, cell, id), with cells a hair
   larger than r / 2, so a target's neighbours lie within 2 cells of its own in every dimension.
   Cell keys are laid out so that the five cells of a row of that block (the last coordinate
   -2..+2) are contiguous in sorted order, so a target's candidates are a few ranges of sorted
@@ -19,10 +22,11 @@ Two exact radius algorithms:
   with N + E; no Python loop over nodes, edges or environments (only over the 5^(D-1) rows).
   Large arenas cannot overflow the int64 keys: empty stretches of cell coordinates are
   squeezed first.
-- Finally the edges are sorted by (target, source) as unique int64 keys `dst << bits | src`.
+  Finally the edges are sorted by (target, source) as unique int64 keys `dst << bits | src`.
 
-An edge j -> i exists iff `sum((p_j - p_i)^2) <= r^2` in the dtype of `pos`; both algorithms use
-that same formula, so they return the same edge set bit for bit.
+An edge j -> i exists iff `sum((p_j - p_i)^2) <= r^2` in the dtype of `pos`, each product and
+sum rounded on its own (no fused multiply-add); every path uses that same formula, so they all
+return the same edges bit for bit.
 """
 
 from __future__ import annotations
@@ -48,6 +52,12 @@ _CELL_SLACK = 1e-6
 # 4.5 r^2 with cells of r, 30% fewer distance tests for one more range per target.
 _CELLS_PER_RADIUS = 2
 _KEY_LIMIT = 2**62
+# On the CPU the radius cell list runs compiled (numba, `cell_kernel`); with this False (the
+# tests check both) it is the vectorized code below, as on other devices.
+COMPILED_ON_CPU = True
+# The compiled cell list uses torch's thread count (`torch.set_num_threads`) from this many
+# nodes; below it one thread is faster (measured: 1,000 nodes 0.15 ms on 1 thread, 0.18 on 2).
+PARALLEL_MIN_NODES = 4096
 # On the CPU a few integer primitives (sort, repeat, nonzero, division) go through numpy, whose
 # kernels are 7-10x faster than torch's there (measured: torch 2.13, numpy 2.4); elsewhere, and
 # with this False (the tests check both), everything is torch.
@@ -154,11 +164,11 @@ def warn_dropped(dropped: int, max_neighbours: int | None, stacklevel: int = 2) 
 
 
 def use_dense(batch: int, n: int) -> bool:
-    """The `auto` choice: dense while B N^2 <= 40,000 + 50 B N. Measured on 1 CPU thread, dense
-    costs about 8 ns per pair and the cell list about 0.3 ms plus 0.4 us per node, so dense wins
-    for one environment up to N of about 200 and for batches of teams up to about N = 50 (see
-    docs/results/bench_graphs.md)."""
-    return batch * n * n <= 40_000 + 50 * batch * n
+    """The `auto` choice: dense while B N^2 <= 12,500 + 30 B N. Measured on 1 CPU thread, dense
+    costs about 6 ns per pair and the compiled cell list about 0.075 ms plus 0.18 us per node,
+    so dense wins for one environment up to N of about 130 and for batches of teams up to
+    about N = 35 (64 environments) or 25 (256); see docs/results/bench_graphs.md."""
+    return batch * n * n <= 12_500 + 30 * batch * n
 
 
 def _dense_pairs(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tuple[Tensor, Tensor | None]:
@@ -195,9 +205,15 @@ def _pairwise_sq_dist(pos: Tensor) -> Tensor:
     d2 = None
     for k in range(pos.shape[-1]):
         c = pos[..., k]
-        diff = c.unsqueeze(1) - c.unsqueeze(2)  # [b, i, j] = c_j - c_i
-        d2 = diff * diff if d2 is None else d2.addcmul_(diff, diff)
+        d2 = add_square(d2, c.unsqueeze(1) - c.unsqueeze(2))  # [b, i, j] += (c_j - c_i)^2
     return d2
+
+
+def add_square(d2: Tensor | None, diff: Tensor) -> Tensor:
+    """`d2 + diff^2` (`diff^2` when d2 is None), in place in both; the product is rounded before
+    the sum, as in the compiled cell list (torch's `addcmul_` fuses them on the CPU)."""
+    square = diff.mul_(diff)
+    return square if d2 is None else d2.add_(square)
 
 
 def _cell_pairs(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tuple[Tensor, Tensor | None]:
@@ -210,6 +226,9 @@ def _cell_pairs(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tup
         return torch.empty(2, 0, dtype=torch.long, device=device), (flat.new_empty(0) if want_d2 else None)
     if not bool(torch.isfinite(pos).all()):
         raise ConfigError("pos", "positions must be finite for the cell list")
+    if _compiled_for(pos):
+        edge_index = _compiled_cell_edges(pos, radius, loop)
+        return edge_index, (_sq_dist(flat, edge_index[0], edge_index[1]) if want_d2 else None)
     cells = _sort_into_cells(pos, radius)
     # Each unordered pair is visited once, from the target that comes first in sorted order;
     # the edges are mirrored afterwards.
@@ -224,6 +243,71 @@ def _cell_pairs(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tup
         dst.append(ids)
     edge_index = _sorted_edges(src, dst, v)
     return edge_index, (_sq_dist(flat, edge_index[0], edge_index[1]) if want_d2 else None)
+
+
+def _compiled_for(pos: Tensor) -> bool:
+    from swarmgnn.graphs.cell_kernel import MAX_DIMS
+
+    return (
+        COMPILED_ON_CPU
+        and pos.device.type == "cpu"
+        and pos.dtype in (torch.float32, torch.float64)
+        and pos.shape[-1] <= MAX_DIMS
+    )
+
+
+def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
+    """The compiled cell list (`cell_kernel`) on `[B, N, D]` CPU positions: `edge_index [2, E]`,
+    sorted by (dst, src). Cells are a hair wider than r; keys as in `_sort_into_cells` (the
+    last coordinate varies fastest, so the 3 cells of a row are contiguous)."""
+    import numba
+
+    from swarmgnn.graphs import cell_kernel
+
+    b, n, d = pos.shape
+    v = b * n
+    flat = pos.reshape(v, d).contiguous().numpy()
+    ws = cell_kernel.workspace()
+    coords = ws.take("coords", (v, d), np.int64)
+    top = cell_kernel.cell_coords(flat, n, radius * (1.0 + _CELL_SLACK), coords)
+    sizes = (top + 2).tolist()  # coordinates start at 1 and have one spare cell on either side
+    if b * math.prod(sizes) >= _KEY_LIMIT:
+        squeezed, sizes = _compress_coords(torch.from_numpy(coords), spare=1)
+        coords = squeezed.numpy()
+        if b * math.prod(sizes) >= _KEY_LIMIT:
+            raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
+    env_size = math.prod(sizes)
+    strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
+    n_keys = b * env_size
+    order, skey = ws.take("order", (v,), np.int32), ws.take("skey", (v,), np.int64)
+    spos = ws.take("spos", (v, d), flat.dtype)
+    # The table of cell starts, unless occupancy is sparse (cells are then binary-searched).
+    first = ws.take("first", (n_keys + 1 if n_keys <= 8 * v + 4096 else 0,), np.int32)
+    key = ws.take("key", (v,), np.int64)
+    cell_kernel.sort_into_cells(flat, n, coords, strides, env_size, key, order, spos, skey, first)
+    torch_threads = torch.get_num_threads()
+    threads = min(torch_threads, numba.config.NUMBA_NUM_THREADS) if v >= PARALLEL_MIN_NODES else 1
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        candidate_counts, neighbour_lists = cell_kernel.neighbour_search(d)
+        chunk_at = candidate_counts(skey, first, strides, 1 if threads == 1 else 4 * threads)
+        lists = ws.take("lists", (int(chunk_at[-1]),), np.int32)
+        start, degree = ws.take("start", (v,), np.int64), ws.take("degree", (v,), np.int64)
+        radius_sq = flat.dtype.type(radius * radius)
+        neighbour_lists(order, spos, skey, first, strides, radius_sq, chunk_at, lists, start, degree)
+        offset = ws.take("offset", (v + 1,), np.int64)
+        offset[0] = 0
+        np.cumsum(degree + 1 if loop else degree, out=offset[1:])
+        edge_index = torch.empty(2, int(offset[-1]), dtype=torch.long)
+        cell_kernel.sorted_edges(lists, start, degree, offset, loop, edge_index.numpy())
+    finally:
+        numba.set_num_threads(before)
+        if torch.get_num_threads() != torch_threads:
+            # numba's OpenMP pool and torch's are one GNU OpenMP runtime (same libgomp.so.1), and
+            # starting numba's pool (first call) sets that runtime's thread count to all cores.
+            torch.set_num_threads(torch_threads)
+    return edge_index
 
 
 class _Cells(NamedTuple):
@@ -299,8 +383,7 @@ def _sq_dist(flat: Tensor, src: Tensor, dst: Tensor) -> Tensor:
     src_rows, dst_rows = _gather_rows(flat, src), _gather_rows(flat, dst)
     d2 = None
     for k in range(flat.shape[1]):
-        diff = src_rows[:, k] - dst_rows[:, k]
-        d2 = diff * diff if d2 is None else d2.addcmul_(diff, diff)
+        d2 = add_square(d2, src_rows[:, k] - dst_rows[:, k])
     return d2
 
 
@@ -389,7 +472,7 @@ def _sort_into_cells(pos: Tensor, radius: float) -> _Cells:
     coords = coords.long().add_(s).view(v, d)
     sizes = (coords.amax(dim=0) + s + 1).tolist() if v else [2 * s + 1] * d
     if b * math.prod(sizes) >= _KEY_LIMIT:
-        coords, sizes = _compress_coords(coords)
+        coords, sizes = _compress_coords(coords, spare=s)
         if b * math.prod(sizes) >= _KEY_LIMIT:
             raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
     env_size = math.prod(sizes)
@@ -422,12 +505,12 @@ def _sort_into_cells(pos: Tensor, radius: float) -> _Cells:
     return _Cells(order, sorted_key, tuple(strides), first_at)
 
 
-def _compress_coords(coords: Tensor) -> tuple[Tensor, list[int]]:
-    """Per dimension, shrinks every gap of more than s empty cells between occupied cell
-    coordinates to exactly s empty cells (s = `_CELLS_PER_RADIUS`): which cells lie within s of
-    each other (and so the candidate set) is unchanged, and every coordinate is then below
-    (s + 1)(V + 1)."""
-    s = _CELLS_PER_RADIUS
+def _compress_coords(coords: Tensor, spare: int) -> tuple[Tensor, list[int]]:
+    """Per dimension, shrinks every gap of more than s = `spare` empty cells between occupied
+    cell coordinates to exactly s empty cells: which cells lie within s of each other (and so
+    the candidate set) is unchanged, and every coordinate is then below (s + 1)(V + 1).
+    Coordinates start at s and `sizes` leave s spare cells after the largest."""
+    s = spare
     out = torch.empty_like(coords)
     sizes = []
     for k in range(coords.shape[1]):
@@ -526,8 +609,7 @@ def _knn_dense(pos: Tensor, kk: int, loop: bool, block: int = 2048) -> Tensor:
         tgt = pos[:, start : start + block]  # [B, C, D]
         d2 = None
         for c in range(d):
-            diff = pos[:, None, :, c] - tgt[:, :, None, c]  # [B, C, N]
-            d2 = diff * diff if d2 is None else d2.addcmul_(diff, diff)
+            d2 = add_square(d2, pos[:, None, :, c] - tgt[:, :, None, c])  # [B, C, N]
         if not loop:
             idx = torch.arange(tgt.shape[1], device=device)
             d2[:, idx, idx + start] = torch.inf

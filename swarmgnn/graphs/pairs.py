@@ -7,6 +7,8 @@ from functools import lru_cache
 import torch
 from torch import Tensor
 
+from swarmgnn.graphs.neighbours import add_square
+
 
 @lru_cache(maxsize=64)
 def _all_pairs(n_src: int, n_dst: int, exclude_diagonal: bool, device: str) -> tuple[Tensor, Tensor]:
@@ -49,8 +51,7 @@ def radius_pairs(
     """
     d2 = None
     for k in range(src_pos.shape[-1]):
-        diff = src_pos[..., k].unsqueeze(2) - dst_pos[..., k].unsqueeze(1)  # [B, N_src, N_dst]
-        d2 = diff * diff if d2 is None else d2.addcmul_(diff, diff)
+        d2 = add_square(d2, src_pos[..., k].unsqueeze(2) - dst_pos[..., k].unsqueeze(1))  # [B, N_src, N_dst]
     close = d2 <= radius * radius
     if exclude_diagonal:
         close.diagonal(dim1=1, dim2=2).fill_(False)

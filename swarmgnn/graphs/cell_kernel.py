@@ -1,0 +1,291 @@
+"""The cell-list radius search compiled for the CPU (numba): the kernels behind
+`neighbours.radius_edges` for CPU tensors.
+
+Why compiled: the vectorized cell list (still used on other devices) expands every candidate
+into temporaries and sorts all edges at the end; on the CPU that is ~10 passes over ~600,000
+candidates at N = 100,000. These loops visit each candidate once, in cell order (so a target's
+candidates are in cache), and never sort the edges: each target's list is small and is ordered
+in place.
+
+Cells are a hair wider than r, so a target's neighbours lie within one cell of its own in every
+dimension. Cell keys are laid out (by the caller) so that the 3 cells of a row of that 3^D block
+(all coordinates but the last fixed) are contiguous in sorted order: a target's candidates are
+3^(D-1) ranges of sorted positions, found in a table of cell starts (or by binary search when
+occupancy is sparse). The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions,
+one rounded operation at a time (no fused multiply-add), the formula of the torch paths.
+
+Scratch arrays come from a `Workspace` that is kept and reused (one per Python thread): fresh
+memory costs a page fault per 4 KiB on first touch, which on this project's VMs was about a third
+of the search at N = 100,000 (measured: ~4,000 faults, ~5 ms per call).
+
+Shapes: V = B N nodes, ids `b * N + i`; D dimensions; E edges.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+from collections.abc import Callable
+
+import numba
+import numpy as np
+
+_JIT = {"cache": True, "nogil": True, "boundscheck": False}
+MAX_DIMS = 3
+
+
+class Workspace:
+    """Scratch arrays reused from call to call, each grown to the largest size asked for."""
+
+    def __init__(self) -> None:
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def take(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        """An uninitialized `[*shape]` array of `dtype`, the same memory as the last call's `name`
+        where it is large enough."""
+        size = math.prod(shape)
+        buf = self._arrays.get(name)
+        if buf is None or buf.size < size or buf.dtype != dtype:
+            grown = size if buf is None or buf.dtype != dtype else max(size, buf.size * 5 // 4)
+            buf = self._arrays[name] = np.empty(grown, dtype)
+        return buf[:size].reshape(shape)
+
+    def nbytes(self) -> int:
+        """Bytes held (about 160 per node for 2D radius graphs)."""
+        return sum(a.nbytes for a in self._arrays.values())
+
+    def clear(self) -> None:
+        """Releases the arrays (they are allocated again on the next call)."""
+        self._arrays.clear()
+
+
+_local = threading.local()
+
+
+def workspace() -> Workspace:
+    """This Python thread's workspace (threads do not share scratch memory)."""
+    if not hasattr(_local, "workspace"):
+        _local.workspace = Workspace()
+    return _local.workspace
+
+
+@numba.njit(**_JIT)
+def cell_coords(pos: np.ndarray, n: int, width: float, coords: np.ndarray) -> np.ndarray:
+    """Integer cell coordinates, starting at 1 in every environment and dimension.
+
+    Args:
+        pos: `[V, D]` float positions of B = V / n environments of `n` nodes; width: cell side;
+            coords: `[V, D]` int64, filled.
+    Returns:
+        top `[D]` int64: the largest coordinate per dimension.
+    """
+    v, d = pos.shape
+    top = np.ones(d, np.int64)
+    low = np.empty(d, np.float64)
+    per_width = 1.0 / width  # the cells' slack covers the rounding of the reciprocal
+    for env_start in range(0, v, n):
+        low[:] = np.inf
+        for i in range(env_start, env_start + n):
+            for k in range(d):
+                low[k] = min(low[k], np.float64(pos[i, k]))
+        for i in range(env_start, env_start + n):
+            for k in range(d):
+                c = int(math.floor((np.float64(pos[i, k]) - low[k]) * per_width)) + 1
+                coords[i, k] = c
+                top[k] = max(top[k], c)
+    return top
+
+
+@numba.njit(**_JIT)
+def sort_into_cells(
+    pos: np.ndarray,
+    n: int,
+    coords: np.ndarray,
+    strides: np.ndarray,
+    env_size: int,
+    key: np.ndarray,
+    order: np.ndarray,
+    spos: np.ndarray,
+    skey: np.ndarray,
+    first: np.ndarray,
+) -> None:
+    """Sorts the nodes by (environment, cell key), then id.
+
+    Args:
+        pos: `[V, D]`, environments of `n` nodes; coords: `[V, D]` int64 cell coordinates;
+            strides: `[D]` key stride of each dimension (the last is 1); env_size: keys per
+            environment.
+    Fills:
+        key `[V]` int64 (scratch); order `[V]` int32 (sorted position -> node id); spos `[V, D]`
+        positions in sorted order; skey `[V]` int64 sorted keys; first `[B env_size + 1]` int32,
+        first[q] = number of nodes with key < q: the table of cell starts. With `first` of size
+        0 there is no table (sparse occupancy: cells are then found by binary search in skey).
+    """
+    v, d = pos.shape
+    for env_start in range(0, v, n):
+        env_key = (env_start // n) * env_size
+        for i in range(env_start, env_start + n):
+            q = env_key
+            for k in range(d):
+                q += coords[i, k] * strides[k]
+            key[i] = q
+    if first.size:
+        first[:] = 0
+        for i in range(v):
+            first[key[i] + 1] += 1
+        for q in range(first.size - 1):
+            first[q + 1] += first[q]
+        for i in range(v):  # a counting sort, stable: ids ascend within a cell
+            p = first[key[i]]
+            first[key[i]] = p + 1
+            order[p] = i
+        for q in range(first.size - 1, 0, -1):  # the fill moved each start to the next cell's
+            first[q] = first[q - 1]
+        first[0] = 0
+    else:
+        order[:] = np.argsort(key, kind="mergesort")
+    for p in range(v):
+        i = order[p]
+        skey[p] = key[i]
+        for k in range(d):
+            spos[p, k] = pos[i, k]
+
+
+@numba.njit(inline="always", **_JIT)
+def _first_at(first: np.ndarray, skey: np.ndarray, q: int) -> int:
+    """The first sorted position whose cell key is >= q."""
+    if first.size:
+        return first[q]
+    lo, hi = 0, skey.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if skey[mid] < q:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@functools.cache
+def neighbour_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., None]]:
+    """`(candidate_counts, neighbour_lists)` compiled for D = `dims` (1 to `MAX_DIMS`), a
+    constant in the code: the loops over coordinates and over rows of cells are then unrolled
+    (measured: a run-time D made the search about 30% slower)."""
+    if not 1 <= dims <= MAX_DIMS:
+        raise ValueError(f"dims must be 1 to {MAX_DIMS}, got {dims}")
+    # Rows of the 3^D block around a cell: offsets -1..1 in the first D - 1 coordinates.
+    span0 = 1 if dims >= 2 else 0
+    span1 = 1 if dims >= 3 else 0
+
+    @numba.njit(parallel=True, **_JIT)
+    def candidate_counts(skey: np.ndarray, first: np.ndarray, strides: np.ndarray, chunks: int) -> np.ndarray:
+        """`[chunks + 1]` int64: where each block of targets (sorted positions, `chunks` equal
+        blocks) starts its candidates; the last entry is their total, a bound on the edges."""
+        v = skey.size
+        stride0 = strides[0] if dims >= 2 else 0
+        stride1 = strides[1] if dims >= 3 else 0
+        bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+        at = np.zeros(chunks + 1, np.int64)
+        for c in numba.prange(chunks):
+            total = 0
+            for p in range(bounds[c], bounds[c + 1]):
+                for o0 in range(-span0, span0 + 1):
+                    for o1 in range(-span1, span1 + 1):
+                        q = skey[p] + o0 * stride0 + o1 * stride1
+                        total += _first_at(first, skey, q + 2) - _first_at(first, skey, q - 1)
+            at[c + 1] = total
+        for c in range(chunks):
+            at[c + 1] += at[c]
+        return at
+
+    @numba.njit(parallel=True, **_JIT)
+    def neighbour_lists(
+        order: np.ndarray,
+        spos: np.ndarray,
+        skey: np.ndarray,
+        first: np.ndarray,
+        strides: np.ndarray,
+        radius_sq: np.floating,
+        chunk_at: np.ndarray,
+        lists: np.ndarray,
+        start: np.ndarray,
+        degree: np.ndarray,
+    ) -> None:
+        """Every node's neighbours within the radius (itself excluded), unordered.
+
+        Targets are visited in sorted (cell) order, in the blocks of `candidate_counts` run in
+        parallel.
+        Args:
+            order, spos, skey, first: from `sort_into_cells`; strides: `[D]` key strides;
+            radius_sq: r^2 as a scalar of the positions' dtype; chunk_at: `candidate_counts`.
+        Fills (indexed by node id): the neighbour ids of node i are
+            `lists[start[i] : start[i] + degree[i]]`; lists `[chunk_at[-1]]` int32, start and
+            degree `[V]` int64.
+        """
+        v = spos.shape[0]
+        chunks = chunk_at.size - 1
+        stride0 = strides[0] if dims >= 2 else 0
+        stride1 = strides[1] if dims >= 3 else 0
+        bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+        for c in numba.prange(chunks):
+            at = chunk_at[c]
+            for p in range(bounds[c], bounds[c + 1]):
+                begin = at
+                # The target's coordinates in locals: lists' stores could alias spos for the
+                # compiler, which would reload them for every candidate otherwise.
+                x0 = spos[p, 0]
+                x1 = spos[p, 1] if dims >= 2 else x0
+                x2 = spos[p, 2] if dims >= 3 else x0
+                for o0 in range(-span0, span0 + 1):
+                    for o1 in range(-span1, span1 + 1):
+                        q = skey[p] + o0 * stride0 + o1 * stride1
+                        for s in range(_first_at(first, skey, q - 1), _first_at(first, skey, q + 2)):
+                            diff = spos[s, 0] - x0
+                            d2 = diff * diff
+                            if dims >= 2:
+                                diff = spos[s, 1] - x1
+                                d2 += diff * diff
+                            if dims >= 3:
+                                diff = spos[s, 2] - x2
+                                d2 += diff * diff
+                            # Written always, kept when close: no unpredictable branch per candidate.
+                            lists[at] = order[s]
+                            at += (d2 <= radius_sq) & (s != p)
+                i = order[p]
+                start[i] = begin
+                degree[i] = at - begin
+
+    return candidate_counts, neighbour_lists
+
+
+@numba.njit(parallel=True, **_JIT)
+def sorted_edges(
+    lists: np.ndarray, start: np.ndarray, degree: np.ndarray, offset: np.ndarray, loop: bool, out: np.ndarray
+) -> None:
+    """`edge_index` sorted by (target, source) from `neighbour_lists`' output (the relation is
+    symmetric: i's neighbours are the sources of the edges into i), with i -> i for every node
+    when `loop`.
+
+    Args:
+        offset: `[V + 1]` int64, where each target's row starts in `out` (its last entry is E).
+    Fills:
+        out `[2, E]` int64.
+    """
+    v = degree.size
+    extra = 1 if loop else 0
+    for i in numba.prange(v):
+        a, m, at = start[i], degree[i], offset[i]
+        below_self = 0
+        for x in range(a, a + m):
+            # Rank of this source among the target's ones (ids are unique): its slot in the
+            # row. Lists average ~6 entries, so the m^2 comparisons are cheap and branch-free.
+            rank = extra * (i < lists[x])
+            for y in range(a, a + m):
+                rank += lists[y] < lists[x]
+            out[0, at + rank] = lists[x]
+            out[1, at + rank] = i
+            below_self += lists[x] < i
+        if loop:
+            out[0, at + below_self] = i
+            out[1, at + below_self] = i
