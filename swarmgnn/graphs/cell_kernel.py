@@ -3,16 +3,21 @@
 
 Why compiled: the vectorized cell list (still used on other devices) expands every candidate
 into temporaries and sorts all edges at the end; on the CPU that is ~10 passes over ~600,000
-candidates at N = 100,000. These loops visit each candidate once, in cell order (so a target's
-candidates are in cache), and never sort the edges: each target's list is small and is ordered
-in place.
+candidates at N = 100,000. Here each unordered pair of candidates is tested once, in cell order
+(so a target's candidates are in cache), and the edges are never sorted as a whole: the close
+pairs are grouped by node with a counting sort, and each node's short list is ordered in place.
 
 Cells are a hair wider than r, so a target's neighbours lie within one cell of its own in every
 dimension. Cell keys are laid out (by the caller) so that the 3 cells of a row of that 3^D block
 (all coordinates but the last fixed) are contiguous in sorted order: a target's candidates are
 3^(D-1) ranges of sorted positions, found in a table of cell starts (or by binary search when
-occupancy is sparse). The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions,
-one rounded operation at a time (no fused multiply-add), the formula of the torch paths.
+occupancy is sparse); only the ranges after the target are searched, which visits each pair
+once. The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions, one rounded
+operation at a time (no fused multiply-add), the formula of the torch paths.
+
+Steps (`neighbours._compiled_cell_edges` runs them): `cell_coords` -> `sort_into_cells` ->
+`pair_search(D)` (`candidate_counts`, `close_pairs`, in parallel blocks) -> `neighbour_lists`
+-> `sorted_edges` (in parallel over targets).
 
 Scratch arrays come from a `Workspace` that is kept and reused (one per Python thread): fresh
 memory costs a page fault per 4 KiB on first touch, which on this project's VMs was about a third
@@ -167,11 +172,24 @@ def _first_at(first: np.ndarray, skey: np.ndarray, q: int) -> int:
     return lo
 
 
+@numba.njit(inline="always", **_JIT)
+def _forward_range(first: np.ndarray, skey: np.ndarray, p: int, offset: int) -> tuple[int, int]:
+    """Sorted positions `[lo, hi)` of the forward candidates of target p in the row of cells at
+    key offset `offset` from its own: empty for rows before its own (offset < 0), after p in its
+    own row, the whole row after it. Every unordered pair of nodes within one cell in every
+    dimension is then in exactly one target's forward ranges."""
+    if offset < 0:
+        return 0, 0
+    q = skey[p] + offset
+    lo = p + 1 if offset == 0 else _first_at(first, skey, q - 1)
+    return lo, _first_at(first, skey, q + 2)
+
+
 @functools.cache
-def neighbour_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., None]]:
-    """`(candidate_counts, neighbour_lists)` compiled for D = `dims` (1 to `MAX_DIMS`), a
-    constant in the code: the loops over coordinates and over rows of cells are then unrolled
-    (measured: a run-time D made the search about 30% slower)."""
+def pair_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., np.ndarray]]:
+    """`(candidate_counts, close_pairs)` compiled for D = `dims` (1 to `MAX_DIMS`), a constant
+    in the code: the loops over coordinates and over rows of cells are then unrolled (measured:
+    a run-time D made the search about 30% slower)."""
     if not 1 <= dims <= MAX_DIMS:
         raise ValueError(f"dims must be 1 to {MAX_DIMS}, got {dims}")
     # Rows of the 3^D block around a cell: offsets -1..1 in the first D - 1 coordinates.
@@ -181,7 +199,8 @@ def neighbour_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[...
     @numba.njit(parallel=True, **_JIT)
     def candidate_counts(skey: np.ndarray, first: np.ndarray, strides: np.ndarray, chunks: int) -> np.ndarray:
         """`[chunks + 1]` int64: where each block of targets (sorted positions, `chunks` equal
-        blocks) starts its candidates; the last entry is their total, a bound on the edges."""
+        blocks) starts its forward candidates; the last entry is their total, a bound on the
+        close pairs."""
         v = skey.size
         stride0 = strides[0] if dims >= 2 else 0
         stride1 = strides[1] if dims >= 3 else 0
@@ -192,55 +211,54 @@ def neighbour_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[...
             for p in range(bounds[c], bounds[c + 1]):
                 for o0 in range(-span0, span0 + 1):
                     for o1 in range(-span1, span1 + 1):
-                        q = skey[p] + o0 * stride0 + o1 * stride1
-                        total += _first_at(first, skey, q + 2) - _first_at(first, skey, q - 1)
+                        lo, hi = _forward_range(first, skey, p, o0 * stride0 + o1 * stride1)
+                        total += max(hi - lo, 0)
             at[c + 1] = total
         for c in range(chunks):
             at[c + 1] += at[c]
         return at
 
     @numba.njit(parallel=True, **_JIT)
-    def neighbour_lists(
-        order: np.ndarray,
+    def close_pairs(
         spos: np.ndarray,
         skey: np.ndarray,
         first: np.ndarray,
         strides: np.ndarray,
         radius_sq: np.floating,
         chunk_at: np.ndarray,
-        lists: np.ndarray,
-        start: np.ndarray,
-        degree: np.ndarray,
-    ) -> None:
-        """Every node's neighbours within the radius (itself excluded), unordered.
+        pair_lo: np.ndarray,
+        pair_hi: np.ndarray,
+    ) -> np.ndarray:
+        """Every unordered pair within the radius, once, as sorted positions lo < hi.
 
         Targets are visited in sorted (cell) order, in the blocks of `candidate_counts` run in
-        parallel.
+        parallel; block c writes its pairs from `chunk_at[c]` on.
         Args:
-            order, spos, skey, first: from `sort_into_cells`; strides: `[D]` key strides;
-            radius_sq: r^2 as a scalar of the positions' dtype; chunk_at: `candidate_counts`.
-        Fills (indexed by node id): the neighbour ids of node i are
-            `lists[start[i] : start[i] + degree[i]]`; lists `[chunk_at[-1]]` int32, start and
-            degree `[V]` int64.
+            spos, skey, first: from `sort_into_cells`; strides: `[D]` key strides; radius_sq:
+            r^2 as a scalar of the positions' dtype; chunk_at: `candidate_counts`.
+        Fills:
+            pair_lo, pair_hi `[chunk_at[-1]]` int32.
+        Returns:
+            `[chunks]` int64: where each block's pairs end.
         """
         v = spos.shape[0]
         chunks = chunk_at.size - 1
         stride0 = strides[0] if dims >= 2 else 0
         stride1 = strides[1] if dims >= 3 else 0
         bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+        ends = np.empty(chunks, np.int64)
         for c in numba.prange(chunks):
             at = chunk_at[c]
             for p in range(bounds[c], bounds[c + 1]):
-                begin = at
-                # The target's coordinates in locals: lists' stores could alias spos for the
+                # The target's coordinates in locals: the pair stores could alias spos for the
                 # compiler, which would reload them for every candidate otherwise.
                 x0 = spos[p, 0]
                 x1 = spos[p, 1] if dims >= 2 else x0
                 x2 = spos[p, 2] if dims >= 3 else x0
                 for o0 in range(-span0, span0 + 1):
                     for o1 in range(-span1, span1 + 1):
-                        q = skey[p] + o0 * stride0 + o1 * stride1
-                        for s in range(_first_at(first, skey, q - 1), _first_at(first, skey, q + 2)):
+                        lo, hi = _forward_range(first, skey, p, o0 * stride0 + o1 * stride1)
+                        for s in range(lo, hi):
                             diff = spos[s, 0] - x0
                             d2 = diff * diff
                             if dims >= 2:
@@ -250,22 +268,63 @@ def neighbour_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[...
                                 diff = spos[s, 2] - x2
                                 d2 += diff * diff
                             # Written always, kept when close: no unpredictable branch per candidate.
-                            lists[at] = order[s]
-                            at += (d2 <= radius_sq) & (s != p)
-                i = order[p]
-                start[i] = begin
-                degree[i] = at - begin
+                            pair_lo[at] = p
+                            pair_hi[at] = s
+                            at += d2 <= radius_sq
+            ends[c] = at
+        return ends
 
-    return candidate_counts, neighbour_lists
+    return candidate_counts, close_pairs
+
+
+@numba.njit(**_JIT)
+def neighbour_lists(
+    order: np.ndarray,
+    pair_lo: np.ndarray,
+    pair_hi: np.ndarray,
+    chunk_at: np.ndarray,
+    chunk_end: np.ndarray,
+    fill: np.ndarray,
+    lists: np.ndarray,
+    start: np.ndarray,
+    degree: np.ndarray,
+) -> None:
+    """Both directions of every close pair, grouped by node (a counting sort by sorted position,
+    whose pairs are near each other in memory).
+
+    Args:
+        order: `[V]` sorted position -> node id; pair_lo, pair_hi, chunk_at, chunk_end: from
+            `close_pairs`; fill: `[V + 1]` int64 scratch.
+    Fills (indexed by node id): the neighbour ids of node i are
+        `lists[start[i] : start[i] + degree[i]]`, unordered; lists `[2 pairs]` int32, start and
+        degree `[V]` int64.
+    """
+    v = order.size
+    fill[:] = 0
+    for c in range(chunk_end.size):
+        for k in range(chunk_at[c], chunk_end[c]):
+            fill[pair_lo[k] + 1] += 1
+            fill[pair_hi[k] + 1] += 1
+    for p in range(v):
+        fill[p + 1] += fill[p]
+    for p in range(v):
+        start[order[p]] = fill[p]
+        degree[order[p]] = fill[p + 1] - fill[p]
+    for c in range(chunk_end.size):
+        for k in range(chunk_at[c], chunk_end[c]):
+            a, b = pair_lo[k], pair_hi[k]
+            lists[fill[a]] = order[b]
+            fill[a] += 1
+            lists[fill[b]] = order[a]
+            fill[b] += 1
 
 
 @numba.njit(parallel=True, **_JIT)
 def sorted_edges(
     lists: np.ndarray, start: np.ndarray, degree: np.ndarray, offset: np.ndarray, loop: bool, out: np.ndarray
 ) -> None:
-    """`edge_index` sorted by (target, source) from `neighbour_lists`' output (the relation is
-    symmetric: i's neighbours are the sources of the edges into i), with i -> i for every node
-    when `loop`.
+    """`edge_index` sorted by (target, source) from `neighbour_lists`' output (i's neighbours
+    are the sources of the edges into i), with i -> i for every node when `loop`.
 
     Args:
         offset: `[V + 1]` int64, where each target's row starts in `out` (its last entry is E).

@@ -8,11 +8,12 @@ Two exact radius algorithms:
 
 - **dense**: all pairs of each environment, O(B N^2) time and memory; the fastest for small
   teams (the swarm tasks: 256 x 12, 1024 x 5).
-- **cells**: a cell list. On the CPU it is compiled (numba, `cell_kernel`): cells a hair wider
-  than r, one pass over each target's 3^D block in cell order, each target's list ordered in
-  place; no sort of the edges. Elsewhere (and for D > 3) it is vectorized torch: nodes are
-  sorted once by (environment, cell, id), with cells a hair
-  larger than r / 2, so a target's neighbours lie within 2 cells of its own in every dimension.
+- **cells**: a cell list. On the CPU (float32/float64, D <= 3) it is compiled (numba,
+  `cell_kernel`): cells a hair wider than r, each pair tested once in cell order, pairs grouped
+  by node with a counting sort and each node's short list ordered in place; no sort of all
+  edges. Elsewhere it is vectorized torch: nodes are sorted once by (environment, cell, id),
+  with cells a hair larger than r / 2, so a target's neighbours lie within 2 cells of its own
+  in every dimension.
   Cell keys are laid out so that the five cells of a row of that block (the last coordinate
   -2..+2) are contiguous in sorted order, so a target's candidates are a few ranges of sorted
   positions: 3 ranges in 2D, 13 in 3D for the forward half of its 5^D block (each unordered
@@ -290,12 +291,17 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        candidate_counts, neighbour_lists = cell_kernel.neighbour_search(d)
+        candidate_counts, close_pairs = cell_kernel.pair_search(d)
         chunk_at = candidate_counts(skey, first, strides, 1 if threads == 1 else 4 * threads)
-        lists = ws.take("lists", (int(chunk_at[-1]),), np.int32)
+        pair_lo, pair_hi = (ws.take(name, (int(chunk_at[-1]),), np.int32) for name in ("pair_lo", "pair_hi"))
+        chunk_end = close_pairs(
+            spos, skey, first, strides, flat.dtype.type(radius * radius), chunk_at, pair_lo, pair_hi
+        )
+        n_pairs = int((chunk_end - chunk_at[:-1]).sum())
+        lists = ws.take("lists", (2 * n_pairs,), np.int32)
         start, degree = ws.take("start", (v,), np.int64), ws.take("degree", (v,), np.int64)
-        radius_sq = flat.dtype.type(radius * radius)
-        neighbour_lists(order, spos, skey, first, strides, radius_sq, chunk_at, lists, start, degree)
+        fill = ws.take("fill", (v + 1,), np.int64)
+        cell_kernel.neighbour_lists(order, pair_lo, pair_hi, chunk_at, chunk_end, fill, lists, start, degree)
         offset = ws.take("offset", (v + 1,), np.int64)
         offset[0] = 0
         np.cumsum(degree + 1 if loop else degree, out=offset[1:])
