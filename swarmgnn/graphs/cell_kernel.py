@@ -57,7 +57,7 @@ class Workspace:
         return buf[:size].reshape(shape)
 
     def nbytes(self) -> int:
-        """Bytes held (about 160 per node for 2D radius graphs)."""
+        """Bytes held (about 140 per node for 2D radius graphs of ~6 neighbours)."""
         return sum(a.nbytes for a in self._arrays.values())
 
     def clear(self) -> None:
@@ -319,6 +319,53 @@ def neighbour_lists(
             fill[b] += 1
 
 
+_UNUSED = np.int32(2**31 - 1)  # pads a short row for the sorting network: sorts last
+
+
+@numba.njit(inline="always", **_JIT)
+def _exchange(a: int, b: int) -> tuple[int, int]:
+    return min(a, b), max(a, b)
+
+
+@numba.njit(inline="always", **_JIT)
+def _sort8(
+    v0: int, v1: int, v2: int, v3: int, v4: int, v5: int, v6: int, v7: int
+) -> tuple[int, int, int, int, int, int, int, int]:
+    """The 8 values ascending: an optimal sorting network (19 compare-exchanges in 6 layers,
+    Knuth TAOCP 5.3.4), branch-free, so short rows sort without mispredicted loop exits."""
+    v0, v2 = _exchange(v0, v2)
+    v1, v3 = _exchange(v1, v3)
+    v4, v6 = _exchange(v4, v6)
+    v5, v7 = _exchange(v5, v7)
+    v0, v4 = _exchange(v0, v4)
+    v1, v5 = _exchange(v1, v5)
+    v2, v6 = _exchange(v2, v6)
+    v3, v7 = _exchange(v3, v7)
+    v0, v1 = _exchange(v0, v1)
+    v2, v3 = _exchange(v2, v3)
+    v4, v5 = _exchange(v4, v5)
+    v6, v7 = _exchange(v6, v7)
+    v2, v4 = _exchange(v2, v4)
+    v3, v5 = _exchange(v3, v5)
+    v1, v4 = _exchange(v1, v4)
+    v3, v6 = _exchange(v3, v6)
+    v1, v2 = _exchange(v1, v2)
+    v3, v4 = _exchange(v3, v4)
+    v5, v6 = _exchange(v5, v6)
+    return v0, v1, v2, v3, v4, v5, v6, v7
+
+
+@numba.njit(inline="always", **_JIT)
+def _row_value(lists: np.ndarray, a: int, m: int, k: int, self_id: int, loop: bool) -> int:
+    """Entry k of a row of m neighbours at lists[a:], then the node itself with `loop`, then
+    padding."""
+    if k < m:
+        return lists[a + k]
+    if loop and k == m:
+        return self_id
+    return _UNUSED
+
+
 @numba.njit(parallel=True, **_JIT)
 def sorted_edges(
     lists: np.ndarray, start: np.ndarray, degree: np.ndarray, offset: np.ndarray, loop: bool, out: np.ndarray
@@ -326,6 +373,8 @@ def sorted_edges(
     """`edge_index` sorted by (target, source) from `neighbour_lists`' output (i's neighbours
     are the sources of the edges into i), with i -> i for every node when `loop`.
 
+    Rows of up to 8 sources (most: about 6 on average) go through a sorting network; longer
+    ones are ranked by counting the smaller entries (ids are unique).
     Args:
         offset: `[V + 1]` int64, where each target's row starts in `out` (its last entry is E).
     Fills:
@@ -335,10 +384,23 @@ def sorted_edges(
     extra = 1 if loop else 0
     for i in numba.prange(v):
         a, m, at = start[i], degree[i], offset[i]
+        if m + extra <= 8:
+            row = _sort8(
+                _row_value(lists, a, m, 0, i, loop),
+                _row_value(lists, a, m, 1, i, loop),
+                _row_value(lists, a, m, 2, i, loop),
+                _row_value(lists, a, m, 3, i, loop),
+                _row_value(lists, a, m, 4, i, loop),
+                _row_value(lists, a, m, 5, i, loop),
+                _row_value(lists, a, m, 6, i, loop),
+                _row_value(lists, a, m, 7, i, loop),
+            )
+            for x in range(m + extra):
+                out[0, at + x] = row[x]
+                out[1, at + x] = i
+            continue
         below_self = 0
         for x in range(a, a + m):
-            # Rank of this source among the target's ones (ids are unique): its slot in the
-            # row. Lists average ~6 entries, so the m^2 comparisons are cheap and branch-free.
             rank = extra * (i < lists[x])
             for y in range(a, a + m):
                 rank += lists[y] < lists[x]
