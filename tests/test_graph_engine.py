@@ -162,13 +162,16 @@ def test_radius_large_random_cells_equal_dense():
     assert torch.equal(dense, cells) and dense.shape[1] > 1000
 
 
-@pytest.mark.parametrize("dim,loop", [(2, False), (3, True), (1, False)])
-def test_compiled_cell_list_on_threads_equals_dense(monkeypatch, dim, loop):
+@pytest.mark.parametrize("dim,loop,far", [(2, False, False), (3, True, False), (1, False, False), (2, True, True)])
+def test_compiled_cell_list_on_threads_equals_dense(monkeypatch, dim, loop, far):
     """The compiled search split over threads (blocks of cell order run in parallel) gives the
-    one-thread result, which is dense's; clustered robots make the blocks unequal."""
+    one-thread result, which is dense's; clustered robots make the blocks unequal, and a far
+    cluster makes occupancy sparse (cells found by binary search)."""
     g = torch.Generator().manual_seed(dim)
     pos = torch.rand(2, 1500, dim, generator=g) * 6.0
     pos[0, :400] *= 0.05  # a crowded corner
+    if far:
+        pos[1, :700] += 1e4
     pos = pos.double() if dim == 3 else pos
     dense = radius_edges(pos, 0.4, method="dense", loop=loop)
     monkeypatch.setattr(neighbours, "PARALLEL_MIN_NODES", 1)
@@ -207,6 +210,18 @@ def test_compiled_cell_list_reuses_its_workspace_safely():
         t.join()
     for got in results.values():
         assert all(torch.equal(a, b) for a, b in zip(got, expected * 3, strict=True))
+
+
+def test_compiled_cell_list_large_result_equals_vectorized():
+    """Results from 4 MiB on come in a mapping of their own (2 MiB pages): still an ordinary,
+    contiguous, writable tensor with the vectorized cell list's edges."""
+    n = 50_000
+    pos = torch.rand(1, n, 2, generator=torch.Generator().manual_seed(5)) * (n * 3.1416 / 6) ** 0.5
+    edges = radius_edges(pos, 1.0, method="cells")
+    assert edges.shape[1] * 16 >= 4 * 1024**2 and edges.is_contiguous() and edges.dtype == torch.long
+    assert torch.equal(edges, vectorized_cells(pos, 1.0))
+    edges[0, 0] = -1  # writable
+    del edges
 
 
 def test_compiled_cell_list_keeps_torchs_thread_count():

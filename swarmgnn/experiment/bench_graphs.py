@@ -240,6 +240,25 @@ def run_bench(repeats: int = 7, threads: int = 1) -> dict[str, Any]:
     }
 
 
+# What cKDTree took at N = 10,000 on the 2-core machine when issue 3 set the goals.
+KDTREE_10K_REFERENCE_MS = 4.0
+
+
+def _speed_gauge(results: dict[str, Any]) -> list[str]:
+    """How fast the machine ran: cKDTree at N = 10,000 against the issue's figure for it."""
+    ten_k = [c for c in results["cases"] if c["B"] == 1 and c["N"] == 10_000]
+    if not ten_k:
+        return []
+    measured = ten_k[0]["time_ms"]["kdtree"]
+    return [
+        "",
+        f"Speed of the machine in this run: cKDTree took {measured:.2f} ms at N = 10,000 against about "
+        f"{KDTREE_10K_REFERENCE_MS:.0f} ms when issue 3 set its goals on this machine type, i.e. "
+        f"{measured / KDTREE_10K_REFERENCE_MS:.2f}x slower; the host is shared, and times in ms move with it "
+        "(the ratios, timed interleaved, move much less).",
+    ]
+
+
 def _numba_layer() -> str | None:
     try:
         return numba.threading_layer()
@@ -337,6 +356,7 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         "the cell list's scratch arrays are kept between calls and reused. The batched cases run "
         "swarmgnn's dense path (`auto`), which is the reference's algorithm with squared distances "
         "and numpy's nonzero on the CPU.",
+        *_speed_gauge(results),
         "",
         f"![time vs N]({png_name})",
         "",

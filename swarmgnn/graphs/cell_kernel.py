@@ -15,9 +15,9 @@ occupancy is sparse); only the ranges after the target are searched, which visit
 once. The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions, one rounded
 operation at a time (no fused multiply-add), the formula of the torch paths.
 
-Steps (`neighbours._compiled_cell_edges` runs them): `cell_coords` -> `sort_into_cells` ->
-`pair_search(D)` (`candidate_counts`, `close_pairs`, in parallel blocks) -> `neighbour_lists`
--> `sorted_edges` (in parallel over targets).
+Steps (`neighbours._compiled_cell_edges` runs them): `cell_bounds` -> `cell_keys` ->
+`sort_into_cells` -> `pair_search(D)` (`candidate_counts`, `close_pairs`) -> `neighbour_lists`
+-> `sorted_edges`; all but the counting sorts run in parallel blocks of nodes or pairs.
 
 Scratch arrays come from a `Workspace` that is kept and reused (one per Python thread): fresh
 memory costs a page fault per 4 KiB on first touch, which on this project's VMs was about a third
@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+import mmap
 import threading
 from collections.abc import Callable
 
@@ -66,6 +67,23 @@ class Workspace:
 
 
 _local = threading.local()
+_HUGE_PAGE = 2 * 1024 * 1024
+
+
+def output_array(shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    """An uninitialized array for a result handed to the caller (so not reusable scratch).
+    From 4 MiB on it is its own mapping advised for 2 MiB pages: fresh 4 KiB pages each cost a
+    fault on first touch, and after other large allocations were freed (memory given back to
+    the system) the 9.6 MB edge_index of N = 100,000 took ~2,300 faults, ~4.5 ms here; with
+    2 MiB pages it takes 5. The mapping is released with the array."""
+    nbytes = math.prod(shape) * np.dtype(dtype).itemsize
+    if nbytes < 2 * _HUGE_PAGE or not hasattr(mmap, "MADV_HUGEPAGE"):
+        return np.empty(shape, dtype)
+    size = -(-nbytes // _HUGE_PAGE) * _HUGE_PAGE
+    # Private: shared anonymous memory is shmem, whose huge pages are configured apart.
+    mapping = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    mapping.madvise(mmap.MADV_HUGEPAGE)
+    return np.frombuffer(mapping, dtype, count=math.prod(shape)).reshape(shape)
 
 
 def workspace() -> Workspace:
@@ -75,66 +93,87 @@ def workspace() -> Workspace:
     return _local.workspace
 
 
+@numba.njit(inline="always", **_JIT)
+def _cell(x: float, low: float, per_width: float) -> int:
+    """Cell coordinate of position x, from 1 at `low`; the cells' slack covers the rounding of
+    the reciprocal width."""
+    return int(math.floor((x - low) * per_width)) + 1
+
+
 @numba.njit(**_JIT)
-def cell_coords(pos: np.ndarray, n: int, width: float, coords: np.ndarray) -> np.ndarray:
-    """Integer cell coordinates, starting at 1 in every environment and dimension.
+def cell_bounds(pos: np.ndarray, n: int, per_width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where each environment's cells start, and how many there are.
 
     Args:
-        pos: `[V, D]` float positions of B = V / n environments of `n` nodes; width: cell side;
-            coords: `[V, D]` int64, filled.
+        pos: `[V, D]` float positions of B = V / n environments of `n` nodes; per_width: 1 / the
+            cell side.
     Returns:
-        top `[D]` int64: the largest coordinate per dimension.
+        `(low [B, D] float64, top [D] int64)`: the lowest coordinate of each environment, and
+        the largest cell coordinate (`_cell`, which starts at 1) over all environments.
     """
     v, d = pos.shape
+    low = np.empty((v // n, d), np.float64)
     top = np.ones(d, np.int64)
-    low = np.empty(d, np.float64)
-    per_width = 1.0 / width  # the cells' slack covers the rounding of the reciprocal
-    for env_start in range(0, v, n):
-        low[:] = np.inf
-        for i in range(env_start, env_start + n):
-            for k in range(d):
-                low[k] = min(low[k], np.float64(pos[i, k]))
-        for i in range(env_start, env_start + n):
-            for k in range(d):
-                c = int(math.floor((np.float64(pos[i, k]) - low[k]) * per_width)) + 1
-                coords[i, k] = c
-                top[k] = max(top[k], c)
-    return top
+    for env in range(v // n):
+        for k in range(d):
+            lo, hi = np.inf, -np.inf
+            for i in range(env * n, env * n + n):
+                x = np.float64(pos[i, k])
+                lo, hi = min(lo, x), max(hi, x)
+            low[env, k] = lo
+            top[k] = max(top[k], _cell(hi, lo, per_width))  # _cell grows with the position
+    return low, top
 
 
-@numba.njit(**_JIT)
+@numba.njit(parallel=True, **_JIT)
+def cell_coords(pos: np.ndarray, n: int, low: np.ndarray, per_width: float, coords: np.ndarray) -> None:
+    """Fills coords `[V, D]` int64 with the cell coordinates of every node (`cell_bounds`'s low)."""
+    v, d = pos.shape
+    for i in numba.prange(v):
+        for k in range(d):
+            coords[i, k] = _cell(np.float64(pos[i, k]), low[i // n, k], per_width)
+
+
+@numba.njit(parallel=True, **_JIT)
+def cell_keys(
+    pos: np.ndarray, n: int, low: np.ndarray, per_width: float, strides: np.ndarray, env_size: int, key: np.ndarray
+) -> None:
+    """Fills key `[V]` int64: environment * env_size + sum of cell coordinate * stride."""
+    v, d = pos.shape
+    for i in numba.prange(v):
+        env = i // n
+        q = env * env_size
+        for k in range(d):
+            q += _cell(np.float64(pos[i, k]), low[env, k], per_width) * strides[k]
+        key[i] = q
+
+
+@numba.njit(parallel=True, **_JIT)
+def coord_keys(coords: np.ndarray, n: int, strides: np.ndarray, env_size: int, key: np.ndarray) -> None:
+    """Fills key `[V]` int64 as `cell_keys` does, from given (e.g. squeezed) coordinates."""
+    v, d = coords.shape
+    for i in numba.prange(v):
+        q = (i // n) * env_size
+        for k in range(d):
+            q += coords[i, k] * strides[k]
+        key[i] = q
+
+
+@numba.njit(parallel=True, **_JIT)
 def sort_into_cells(
-    pos: np.ndarray,
-    n: int,
-    coords: np.ndarray,
-    strides: np.ndarray,
-    env_size: int,
-    key: np.ndarray,
-    order: np.ndarray,
-    spos: np.ndarray,
-    skey: np.ndarray,
-    first: np.ndarray,
+    pos: np.ndarray, key: np.ndarray, order: np.ndarray, spos: np.ndarray, skey: np.ndarray, first: np.ndarray
 ) -> None:
     """Sorts the nodes by (environment, cell key), then id.
 
     Args:
-        pos: `[V, D]`, environments of `n` nodes; coords: `[V, D]` int64 cell coordinates;
-            strides: `[D]` key stride of each dimension (the last is 1); env_size: keys per
-            environment.
+        pos: `[V, D]`; key: `[V]` int64 cell keys (`cell_keys`).
     Fills:
-        key `[V]` int64 (scratch); order `[V]` int32 (sorted position -> node id); spos `[V, D]`
-        positions in sorted order; skey `[V]` int64 sorted keys; first `[B env_size + 1]` int32,
-        first[q] = number of nodes with key < q: the table of cell starts. With `first` of size
-        0 there is no table (sparse occupancy: cells are then found by binary search in skey).
+        order `[V]` int32 (sorted position -> node id); spos `[V, D]` positions in sorted order;
+        skey `[V]` int64 sorted keys; first `[number of keys + 1]` int32, first[q] = number of
+        nodes with key < q: the table of cell starts. With `first` of size 0 there is no table
+        (sparse occupancy: cells are then found by binary search in skey).
     """
     v, d = pos.shape
-    for env_start in range(0, v, n):
-        env_key = (env_start // n) * env_size
-        for i in range(env_start, env_start + n):
-            q = env_key
-            for k in range(d):
-                q += coords[i, k] * strides[k]
-            key[i] = q
     if first.size:
         first[:] = 0
         for i in range(v):
@@ -150,7 +189,7 @@ def sort_into_cells(
         first[0] = 0
     else:
         order[:] = np.argsort(key, kind="mergesort")
-    for p in range(v):
+    for p in numba.prange(v):
         i = order[p]
         skey[p] = key[i]
         for k in range(d):
@@ -196,29 +235,33 @@ def pair_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., np.
     span0 = 1 if dims >= 2 else 0
     span1 = 1 if dims >= 3 else 0
 
-    @numba.njit(parallel=True, **_JIT)
-    def candidate_counts(skey: np.ndarray, first: np.ndarray, strides: np.ndarray, chunks: int) -> np.ndarray:
-        """`[chunks + 1]` int64: where each block of targets (sorted positions, `chunks` equal
-        blocks) starts its forward candidates; the last entry is their total, a bound on the
-        close pairs."""
+    def candidate_counts(
+        skey: np.ndarray, first: np.ndarray, strides: np.ndarray, chunks: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """For `chunks` equal blocks of targets (sorted positions): `(at [chunks + 1] int64,
+        reach [chunks] int64)`. Block c's forward candidates start at `at[c]` (the last entry
+        is their total, a bound on the close pairs); none lies more than `reach[c]` sorted
+        positions after its target."""
         v = skey.size
         stride0 = strides[0] if dims >= 2 else 0
         stride1 = strides[1] if dims >= 3 else 0
         bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
         at = np.zeros(chunks + 1, np.int64)
+        reach = np.zeros(chunks, np.int64)
         for c in numba.prange(chunks):
-            total = 0
+            total, far = 0, 0
             for p in range(bounds[c], bounds[c + 1]):
                 for o0 in range(-span0, span0 + 1):
                     for o1 in range(-span1, span1 + 1):
                         lo, hi = _forward_range(first, skey, p, o0 * stride0 + o1 * stride1)
                         total += max(hi - lo, 0)
+                        far = max(far, hi - 1 - p)
             at[c + 1] = total
+            reach[c] = far
         for c in range(chunks):
             at[c + 1] += at[c]
-        return at
+        return at, reach
 
-    @numba.njit(parallel=True, **_JIT)
     def close_pairs(
         spos: np.ndarray,
         skey: np.ndarray,
@@ -274,44 +317,71 @@ def pair_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., np.
             ends[c] = at
         return ends
 
-    return candidate_counts, close_pairs
+    compiled = []
+    for fn in (candidate_counts, close_pairs):
+        # A name of its own per D: with one name for all, the second D compiled in a process
+        # failed on return (numba 0.68: "In 'NRT_adapt_ndarray_to_python', 'descr' is NULL").
+        fn.__name__ = fn.__qualname__ = f"{fn.__name__}_{dims}d"
+        compiled.append(numba.njit(parallel=True, **_JIT)(fn))
+    return compiled[0], compiled[1]
 
 
-@numba.njit(**_JIT)
+@numba.njit(parallel=True, **_JIT)
 def neighbour_lists(
     order: np.ndarray,
     pair_lo: np.ndarray,
     pair_hi: np.ndarray,
     chunk_at: np.ndarray,
     chunk_end: np.ndarray,
+    reach: np.ndarray,
     fill: np.ndarray,
     lists: np.ndarray,
     start: np.ndarray,
     degree: np.ndarray,
 ) -> None:
-    """Both directions of every close pair, grouped by node (a counting sort by sorted position,
-    whose pairs are near each other in memory).
+    """Both directions of every close pair, grouped by node: a counting sort by sorted position
+    (the pairs of a node lie near each other in memory).
 
+    The blocks of `close_pairs` run in parallel on the pairs whose both nodes are the block's
+    own; the few at the end of a block that may reach into the next (lo within `reach` of the
+    block's end: pairs are in lo order) are done after, in one thread.
     Args:
         order: `[V]` sorted position -> node id; pair_lo, pair_hi, chunk_at, chunk_end: from
-            `close_pairs`; fill: `[V + 1]` int64 scratch.
+            `close_pairs`; reach: from `candidate_counts`; fill: `[V + 1]` int64 scratch.
     Fills (indexed by node id): the neighbour ids of node i are
         `lists[start[i] : start[i] + degree[i]]`, unordered; lists `[2 pairs]` int32, start and
         degree `[V]` int64.
     """
     v = order.size
+    chunks = chunk_end.size
+    bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+    own_end = np.empty(chunks, np.int64)  # block c's pairs before this have both nodes in c
+    for c in range(chunks):
+        pairs = pair_lo[chunk_at[c] : chunk_end[c]]
+        own_end[c] = chunk_at[c] + np.searchsorted(pairs, bounds[c + 1] - reach[c])
     fill[:] = 0
-    for c in range(chunk_end.size):
-        for k in range(chunk_at[c], chunk_end[c]):
+    for c in numba.prange(chunks):
+        for k in range(chunk_at[c], own_end[c]):
+            fill[pair_lo[k] + 1] += 1
+            fill[pair_hi[k] + 1] += 1
+    for c in range(chunks):
+        for k in range(own_end[c], chunk_end[c]):
             fill[pair_lo[k] + 1] += 1
             fill[pair_hi[k] + 1] += 1
     for p in range(v):
         fill[p + 1] += fill[p]
-    for p in range(v):
+    for p in numba.prange(v):
         start[order[p]] = fill[p]
         degree[order[p]] = fill[p + 1] - fill[p]
-    for c in range(chunk_end.size):
-        for k in range(chunk_at[c], chunk_end[c]):
+    for c in numba.prange(chunks):
+        for k in range(chunk_at[c], own_end[c]):
+            a, b = pair_lo[k], pair_hi[k]
+            lists[fill[a]] = order[b]
+            fill[a] += 1
+            lists[fill[b]] = order[a]
+            fill[b] += 1
+    for c in range(chunks):
+        for k in range(own_end[c], chunk_end[c]):
             a, b = pair_lo[k], pair_hi[k]
             lists[fill[a]] = order[b]
             fill[a] += 1

@@ -36,7 +36,7 @@ import math
 import warnings
 from collections.abc import Callable
 from functools import lru_cache
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import torch
@@ -44,6 +44,9 @@ from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
+
+if TYPE_CHECKING:
+    from swarmgnn.graphs.cell_kernel import Workspace
 
 RADIUS_METHODS = ("auto", "dense", "cells")
 TOPOLOGIES = ("full", "radius", "knn")
@@ -269,44 +272,12 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
     v = b * n
     flat = pos.reshape(v, d).contiguous().numpy()
     ws = cell_kernel.workspace()
-    coords = ws.take("coords", (v, d), np.int64)
-    top = cell_kernel.cell_coords(flat, n, radius * (1.0 + _CELL_SLACK), coords)
-    sizes = (top + 2).tolist()  # coordinates start at 1 and have one spare cell on either side
-    if b * math.prod(sizes) >= _KEY_LIMIT:
-        squeezed, sizes = _compress_coords(torch.from_numpy(coords), spare=1)
-        coords = squeezed.numpy()
-        if b * math.prod(sizes) >= _KEY_LIMIT:
-            raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
-    env_size = math.prod(sizes)
-    strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
-    n_keys = b * env_size
-    order, skey = ws.take("order", (v,), np.int32), ws.take("skey", (v,), np.int64)
-    spos = ws.take("spos", (v, d), flat.dtype)
-    # The table of cell starts, unless occupancy is sparse (cells are then binary-searched).
-    first = ws.take("first", (n_keys + 1 if n_keys <= 8 * v + 4096 else 0,), np.int32)
-    key = ws.take("key", (v,), np.int64)
-    cell_kernel.sort_into_cells(flat, n, coords, strides, env_size, key, order, spos, skey, first)
     torch_threads = torch.get_num_threads()
     threads = min(torch_threads, numba.config.NUMBA_NUM_THREADS) if v >= PARALLEL_MIN_NODES else 1
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        candidate_counts, close_pairs = cell_kernel.pair_search(d)
-        chunk_at = candidate_counts(skey, first, strides, 1 if threads == 1 else 4 * threads)
-        pair_lo, pair_hi = (ws.take(name, (int(chunk_at[-1]),), np.int32) for name in ("pair_lo", "pair_hi"))
-        chunk_end = close_pairs(
-            spos, skey, first, strides, flat.dtype.type(radius * radius), chunk_at, pair_lo, pair_hi
-        )
-        n_pairs = int((chunk_end - chunk_at[:-1]).sum())
-        lists = ws.take("lists", (2 * n_pairs,), np.int32)
-        start, degree = ws.take("start", (v,), np.int64), ws.take("degree", (v,), np.int64)
-        fill = ws.take("fill", (v + 1,), np.int64)
-        cell_kernel.neighbour_lists(order, pair_lo, pair_hi, chunk_at, chunk_end, fill, lists, start, degree)
-        offset = ws.take("offset", (v + 1,), np.int64)
-        offset[0] = 0
-        np.cumsum(degree + 1 if loop else degree, out=offset[1:])
-        edge_index = torch.empty(2, int(offset[-1]), dtype=torch.long)
-        cell_kernel.sorted_edges(lists, start, degree, offset, loop, edge_index.numpy())
+        edge_index = _compiled_cell_steps(flat, n, radius, loop, ws, chunks=1 if threads == 1 else 4 * threads)
     finally:
         numba.set_num_threads(before)
         if torch.get_num_threads() != torch_threads:
@@ -314,6 +285,52 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
             # starting numba's pool (first call) sets that runtime's thread count to all cores.
             torch.set_num_threads(torch_threads)
     return edge_index
+
+
+def _compiled_cell_steps(flat: np.ndarray, n: int, radius: float, loop: bool, ws: Workspace, chunks: int) -> Tensor:
+    """`_compiled_cell_edges` on `[V, D]` positions of environments of n nodes, its parallel
+    kernels in `chunks` blocks (on numba's current thread count)."""
+    from swarmgnn.graphs import cell_kernel
+
+    v, d = flat.shape
+    b = v // n
+    per_width = 1.0 / (radius * (1.0 + _CELL_SLACK))
+    low, top = cell_kernel.cell_bounds(flat, n, per_width)
+    sizes = (top + 2).tolist()  # coordinates start at 1 and have one spare cell on either side
+    key = ws.take("key", (v,), np.int64)
+    if b * math.prod(sizes) < _KEY_LIMIT:
+        strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
+        cell_kernel.cell_keys(flat, n, low, per_width, strides, math.prod(sizes), key)
+    else:  # squeeze empty stretches of cell coordinates first
+        coords = ws.take("coords", (v, d), np.int64)
+        cell_kernel.cell_coords(flat, n, low, per_width, coords)
+        squeezed, sizes = _compress_coords(torch.from_numpy(coords), spare=1)
+        if b * math.prod(sizes) >= _KEY_LIMIT:
+            raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
+        strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
+        cell_kernel.coord_keys(squeezed.numpy(), n, strides, math.prod(sizes), key)
+    n_keys = b * math.prod(sizes)
+    order, skey = ws.take("order", (v,), np.int32), ws.take("skey", (v,), np.int64)
+    spos = ws.take("spos", (v, d), flat.dtype)
+    # The table of cell starts, unless occupancy is sparse (cells are then binary-searched).
+    first = ws.take("first", (n_keys + 1 if n_keys <= 8 * v + 4096 else 0,), np.int32)
+    cell_kernel.sort_into_cells(flat, key, order, spos, skey, first)
+    candidate_counts, close_pairs = cell_kernel.pair_search(d)
+    chunk_at, reach = candidate_counts(skey, first, strides, chunks)
+    pair_lo, pair_hi = (ws.take(name, (int(chunk_at[-1]),), np.int32) for name in ("pair_lo", "pair_hi"))
+    radius_sq = flat.dtype.type(radius * radius)
+    chunk_end = close_pairs(spos, skey, first, strides, radius_sq, chunk_at, pair_lo, pair_hi)
+    n_pairs = int((chunk_end - chunk_at[:-1]).sum())
+    lists = ws.take("lists", (2 * n_pairs,), np.int32)
+    start, degree = ws.take("start", (v,), np.int64), ws.take("degree", (v,), np.int64)
+    fill = ws.take("fill", (v + 1,), np.int64)
+    cell_kernel.neighbour_lists(order, pair_lo, pair_hi, chunk_at, chunk_end, reach, fill, lists, start, degree)
+    offset = ws.take("offset", (v + 1,), np.int64)
+    offset[0] = 0
+    np.cumsum(degree + 1 if loop else degree, out=offset[1:])
+    edge_index = cell_kernel.output_array((2, int(offset[-1])), np.int64)
+    cell_kernel.sorted_edges(lists, start, degree, offset, loop, edge_index)
+    return torch.from_numpy(edge_index)
 
 
 class _Cells(NamedTuple):
