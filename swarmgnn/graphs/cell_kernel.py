@@ -58,7 +58,7 @@ class Workspace:
         return buf[:size].reshape(shape)
 
     def nbytes(self) -> int:
-        """Bytes held (about 140 per node for 2D radius graphs of ~6 neighbours)."""
+        """Bytes held (about 160 per node for 2D radius graphs of ~6 neighbours)."""
         return sum(a.nbytes for a in self._arrays.values())
 
     def clear(self) -> None:
