@@ -273,6 +273,8 @@ def _fmt(value: float | None, digits: int = 2) -> str:
 def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> str:
     m = results["machine"]
     busy = max(m["loadavg_before"][0], m["loadavg_after"][0]) > 0.5 * (m["cpu_count"] or 1)
+    # CPU time sums all threads, so it only stands in for wall-clock time on one thread.
+    judge_cpu = busy and m["torch_threads"] == 1
     lines = [
         "# `swarmgnn bench graphs`",
         "",
@@ -301,13 +303,13 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         "memory its cell list keeps between calls (+ kept).",
         "",
         "| B x N | edges | auto | swarmgnn ms | dense ms | cKDTree ms | vs cKDTree | vs dense | "
-        f"peak MiB (ours / dense / cKDTree) | goal{' (judged on CPU time, see below)' if busy else ''} |",
+        f"peak MiB (ours / dense / cKDTree) | goal{' (judged on CPU time, see below)' if judge_cpu else ''} |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in results["cases"]:
         t, p = c["time_ms"], c["peak_mib"]
         # On a busy machine wall-clock time includes waiting for a core; CPU time does not.
-        judged = c["cpu_ms"] if busy else t
+        judged = c["cpu_ms"] if judge_cpu else t
         vs_kdtree = judged["swarmgnn"] / max(judged["kdtree"], 1e-9)
         if c["B"] == 1 and c["N"] >= 10_000:
             fast = "met" if judged["swarmgnn"] < 20 else "not met"
@@ -330,7 +332,13 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         lines += [
             "",
             "The same calls in CPU time of this process (median ms; less sensitive to other processes "
-            "than wall-clock time, though cache and memory-bandwidth contention remain):",
+            "than wall-clock time, though cache and memory-bandwidth contention remain"
+            + (
+                ""
+                if judge_cpu
+                else "; on more than one thread it sums the threads, so the goals above are judged on wall-clock time"
+            )
+            + "):",
             "",
             "| B x N | swarmgnn cpu ms | dense cpu ms | cKDTree cpu ms | vs cKDTree | vs dense |",
             "|---|---|---|---|---|---|",
