@@ -238,6 +238,26 @@ def test_compiled_cell_list_keeps_torchs_thread_count():
     assert out.stdout.strip() == "1"
 
 
+def test_compiled_cell_list_on_one_thread_works_in_a_forked_child():
+    """After the parent ran the parallel build, a forked child on one thread (as torch needs
+    there too) builds graphs: the one-thread build never touches OpenMP, whose pool would abort
+    the child."""
+    code = (
+        "import os, torch\n"
+        "from swarmgnn.graphs import radius_edges\n"
+        "torch.set_num_threads(2)\n"
+        "pos = torch.rand(1, 6000, 2) * 40\n"
+        "parent = radius_edges(pos, 1.0, method='cells')\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    torch.set_num_threads(1)\n"
+        "    os._exit(0 if torch.equal(radius_edges(pos, 1.0, method='cells'), parent) else 3)\n"
+        "print(os.waitpid(pid, 0)[1])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == "0"
+
+
 def test_empty_and_single_node_inputs():
     assert radius_edges(torch.zeros(1, 1, 2), 1.0).shape == (2, 0)
     assert radius_edges(torch.zeros(1, 1, 2), 1.0, loop=True).tolist() == [[0], [0]]

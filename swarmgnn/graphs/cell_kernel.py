@@ -15,9 +15,10 @@ occupancy is sparse); only the ranges after the target are searched, which visit
 once. The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions, one rounded
 operation at a time (no fused multiply-add), the formula of the torch paths.
 
-Steps (`neighbours._compiled_cell_edges` runs them): `cell_bounds` -> `cell_keys` ->
-`sort_into_cells` -> `pair_search(D)` (`candidate_counts`, `close_pairs`) -> `neighbour_lists`
--> `sorted_edges`; all but the counting sorts run in parallel blocks of nodes or pairs.
+Steps (`neighbours._compiled_cell_edges` runs them, compiled by `kernels(D, parallel)`):
+`cell_bounds` -> `cell_keys` -> `sort_into_cells` -> `candidate_counts` -> `close_pairs` ->
+`neighbour_lists` -> `sorted_edges`; in the parallel build all but the counting sorts run in
+parallel blocks of nodes or pairs.
 
 Scratch arrays come from a `Workspace` that is kept and reused (one per Python thread): fresh
 memory costs a page fault per 4 KiB on first touch, which on this project's VMs was about a third
@@ -32,7 +33,9 @@ import functools
 import math
 import mmap
 import threading
+import types
 from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -125,7 +128,6 @@ def cell_bounds(pos: np.ndarray, n: int, per_width: float) -> tuple[np.ndarray, 
     return low, top
 
 
-@numba.njit(parallel=True, **_JIT)
 def cell_coords(pos: np.ndarray, n: int, low: np.ndarray, per_width: float, coords: np.ndarray) -> None:
     """Fills coords `[V, D]` int64 with the cell coordinates of every node (`cell_bounds`'s low)."""
     v, d = pos.shape
@@ -134,7 +136,6 @@ def cell_coords(pos: np.ndarray, n: int, low: np.ndarray, per_width: float, coor
             coords[i, k] = _cell(np.float64(pos[i, k]), low[i // n, k], per_width)
 
 
-@numba.njit(parallel=True, **_JIT)
 def cell_keys(
     pos: np.ndarray, n: int, low: np.ndarray, per_width: float, strides: np.ndarray, env_size: int, key: np.ndarray
 ) -> None:
@@ -148,7 +149,6 @@ def cell_keys(
         key[i] = q
 
 
-@numba.njit(parallel=True, **_JIT)
 def coord_keys(coords: np.ndarray, n: int, strides: np.ndarray, env_size: int, key: np.ndarray) -> None:
     """Fills key `[V]` int64 as `cell_keys` does, from given (e.g. squeezed) coordinates."""
     v, d = coords.shape
@@ -159,7 +159,6 @@ def coord_keys(coords: np.ndarray, n: int, strides: np.ndarray, env_size: int, k
         key[i] = q
 
 
-@numba.njit(parallel=True, **_JIT)
 def sort_into_cells(
     pos: np.ndarray, key: np.ndarray, order: np.ndarray, spos: np.ndarray, skey: np.ndarray, first: np.ndarray
 ) -> None:
@@ -224,11 +223,10 @@ def _forward_range(first: np.ndarray, skey: np.ndarray, p: int, offset: int) -> 
     return lo, _first_at(first, skey, q + 2)
 
 
-@functools.cache
-def pair_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., np.ndarray]]:
-    """`(candidate_counts, close_pairs)` compiled for D = `dims` (1 to `MAX_DIMS`), a constant
-    in the code: the loops over coordinates and over rows of cells are then unrolled (measured:
-    a run-time D made the search about 30% slower)."""
+def _pair_search_functions(dims: int) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """`(candidate_counts, close_pairs)` for D = `dims` (1 to `MAX_DIMS`), a constant in the
+    code: the loops over coordinates and over rows of cells are then unrolled (measured: a
+    run-time D made the search about 30% slower)."""
     if not 1 <= dims <= MAX_DIMS:
         raise ValueError(f"dims must be 1 to {MAX_DIMS}, got {dims}")
     # Rows of the 3^D block around a cell: offsets -1..1 in the first D - 1 coordinates.
@@ -317,16 +315,9 @@ def pair_search(dims: int) -> tuple[Callable[..., np.ndarray], Callable[..., np.
             ends[c] = at
         return ends
 
-    compiled = []
-    for fn in (candidate_counts, close_pairs):
-        # A name of its own per D: with one name for all, the second D compiled in a process
-        # failed on return (numba 0.68: "In 'NRT_adapt_ndarray_to_python', 'descr' is NULL").
-        fn.__name__ = fn.__qualname__ = f"{fn.__name__}_{dims}d"
-        compiled.append(numba.njit(parallel=True, **_JIT)(fn))
-    return compiled[0], compiled[1]
+    return candidate_counts, close_pairs
 
 
-@numba.njit(parallel=True, **_JIT)
 def neighbour_lists(
     order: np.ndarray,
     pair_lo: np.ndarray,
@@ -436,7 +427,6 @@ def _row_value(lists: np.ndarray, a: int, m: int, k: int, self_id: int, loop: bo
     return _UNUSED
 
 
-@numba.njit(parallel=True, **_JIT)
 def sorted_edges(
     lists: np.ndarray, start: np.ndarray, degree: np.ndarray, offset: np.ndarray, loop: bool, out: np.ndarray
 ) -> None:
@@ -480,3 +470,36 @@ def sorted_edges(
         if loop:
             out[0, at + below_self] = i
             out[1, at + below_self] = i
+
+
+class Kernels(NamedTuple):
+    """The compiled steps for one D, one thread or parallel (see the module docstring)."""
+
+    cell_coords: Callable[..., None]
+    cell_keys: Callable[..., None]
+    coord_keys: Callable[..., None]
+    sort_into_cells: Callable[..., None]
+    candidate_counts: Callable[..., tuple[np.ndarray, np.ndarray]]
+    close_pairs: Callable[..., np.ndarray]
+    neighbour_lists: Callable[..., None]
+    sorted_edges: Callable[..., None]
+
+
+@functools.cache
+def kernels(dims: int, parallel: bool) -> Kernels:
+    """The steps compiled for D = `dims`, with their `prange` loops run in parallel (numba's
+    OpenMP pool, `numba.set_num_threads`) or as plain loops. The plain ones never touch OpenMP:
+    like torch on one thread they work in a child forked after the parent ran parallel code,
+    where numba's pool aborts the process."""
+    functions = (cell_coords, cell_keys, coord_keys, sort_into_cells, *_pair_search_functions(dims))
+    compiled = []
+    for fn in (*functions, neighbour_lists, sorted_edges):
+        # A name of its own per D and variant: numba's on-disk cache tells functions apart by
+        # name (not by the parallel flag), and with one name for all Ds the second D compiled
+        # in a process failed on return (numba 0.68: "In 'NRT_adapt_ndarray_to_python',
+        # 'descr' is NULL").
+        name = f"{fn.__name__}_{dims}d_{'parallel' if parallel else 'serial'}"
+        copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+        copy.__qualname__ = name
+        compiled.append(numba.njit(parallel=parallel, **_JIT)(copy))
+    return Kernels(*compiled)

@@ -46,7 +46,7 @@ from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 
 if TYPE_CHECKING:
-    from swarmgnn.graphs.cell_kernel import Workspace
+    from swarmgnn.graphs.cell_kernel import Kernels, Workspace
 
 RADIUS_METHODS = ("auto", "dense", "cells")
 TOPOLOGIES = ("full", "radius", "knn")
@@ -274,10 +274,13 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
     ws = cell_kernel.workspace()
     torch_threads = torch.get_num_threads()
     threads = min(torch_threads, numba.config.NUMBA_NUM_THREADS) if v >= PARALLEL_MIN_NODES else 1
+    if threads == 1:  # the plain build: no OpenMP at all
+        return _compiled_cell_steps(flat, n, radius, loop, ws, cell_kernel.kernels(d, parallel=False), chunks=1)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        edge_index = _compiled_cell_steps(flat, n, radius, loop, ws, chunks=1 if threads == 1 else 4 * threads)
+        steps = cell_kernel.kernels(d, parallel=True)
+        edge_index = _compiled_cell_steps(flat, n, radius, loop, ws, steps, chunks=4 * threads)
     finally:
         numba.set_num_threads(before)
         if torch.get_num_threads() != torch_threads:
@@ -287,9 +290,11 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
     return edge_index
 
 
-def _compiled_cell_steps(flat: np.ndarray, n: int, radius: float, loop: bool, ws: Workspace, chunks: int) -> Tensor:
-    """`_compiled_cell_edges` on `[V, D]` positions of environments of n nodes, its parallel
-    kernels in `chunks` blocks (on numba's current thread count)."""
+def _compiled_cell_steps(
+    flat: np.ndarray, n: int, radius: float, loop: bool, ws: Workspace, steps: Kernels, chunks: int
+) -> Tensor:
+    """`_compiled_cell_edges` on `[V, D]` positions of environments of n nodes, with the
+    compiled `steps` in `chunks` blocks (parallel ones on numba's current thread count)."""
     from swarmgnn.graphs import cell_kernel
 
     v, d = flat.shape
@@ -300,36 +305,35 @@ def _compiled_cell_steps(flat: np.ndarray, n: int, radius: float, loop: bool, ws
     key = ws.take("key", (v,), np.int64)
     if b * math.prod(sizes) < _KEY_LIMIT:
         strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
-        cell_kernel.cell_keys(flat, n, low, per_width, strides, math.prod(sizes), key)
+        steps.cell_keys(flat, n, low, per_width, strides, math.prod(sizes), key)
     else:  # squeeze empty stretches of cell coordinates first
         coords = ws.take("coords", (v, d), np.int64)
-        cell_kernel.cell_coords(flat, n, low, per_width, coords)
+        steps.cell_coords(flat, n, low, per_width, coords)
         squeezed, sizes = _compress_coords(torch.from_numpy(coords), spare=1)
         if b * math.prod(sizes) >= _KEY_LIMIT:
             raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
         strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
-        cell_kernel.coord_keys(squeezed.numpy(), n, strides, math.prod(sizes), key)
+        steps.coord_keys(squeezed.numpy(), n, strides, math.prod(sizes), key)
     n_keys = b * math.prod(sizes)
     order, skey = ws.take("order", (v,), np.int32), ws.take("skey", (v,), np.int64)
     spos = ws.take("spos", (v, d), flat.dtype)
     # The table of cell starts, unless occupancy is sparse (cells are then binary-searched).
     first = ws.take("first", (n_keys + 1 if n_keys <= 8 * v + 4096 else 0,), np.int32)
-    cell_kernel.sort_into_cells(flat, key, order, spos, skey, first)
-    candidate_counts, close_pairs = cell_kernel.pair_search(d)
-    chunk_at, reach = candidate_counts(skey, first, strides, chunks)
+    steps.sort_into_cells(flat, key, order, spos, skey, first)
+    chunk_at, reach = steps.candidate_counts(skey, first, strides, chunks)
     pair_lo, pair_hi = (ws.take(name, (int(chunk_at[-1]),), np.int32) for name in ("pair_lo", "pair_hi"))
     radius_sq = flat.dtype.type(radius * radius)
-    chunk_end = close_pairs(spos, skey, first, strides, radius_sq, chunk_at, pair_lo, pair_hi)
+    chunk_end = steps.close_pairs(spos, skey, first, strides, radius_sq, chunk_at, pair_lo, pair_hi)
     n_pairs = int((chunk_end - chunk_at[:-1]).sum())
     lists = ws.take("lists", (2 * n_pairs,), np.int32)
     start, degree = ws.take("start", (v,), np.int64), ws.take("degree", (v,), np.int64)
     fill = ws.take("fill", (v + 1,), np.int64)
-    cell_kernel.neighbour_lists(order, pair_lo, pair_hi, chunk_at, chunk_end, reach, fill, lists, start, degree)
+    steps.neighbour_lists(order, pair_lo, pair_hi, chunk_at, chunk_end, reach, fill, lists, start, degree)
     offset = ws.take("offset", (v + 1,), np.int64)
     offset[0] = 0
     np.cumsum(degree + 1 if loop else degree, out=offset[1:])
     edge_index = cell_kernel.output_array((2, int(offset[-1])), np.int64)
-    cell_kernel.sorted_edges(lists, start, degree, offset, loop, edge_index)
+    steps.sorted_edges(lists, start, degree, offset, loop, edge_index)
     return torch.from_numpy(edge_index)
 
 
