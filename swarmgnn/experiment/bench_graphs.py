@@ -403,6 +403,7 @@ def plot(results: dict[str, Any], path: Path) -> None:
     if single:
         ax.set_xscale("log")
         ax.set_yscale("log")
+    ax.axhline(20.0, color="grey", linestyle="--", linewidth=0.8, label="goal for N >= 10,000: 20 ms")
     ax.set_xlabel("robots N (B = 1, about 6 neighbours each)")
     ax.set_ylabel("radius graph build, ms (median)")
     m = results["machine"]
