@@ -352,32 +352,45 @@ def neighbour_lists(
         own_end[c] = chunk_at[c] + np.searchsorted(pairs, bounds[c + 1] - reach[c])
     fill[:] = 0
     for c in numba.prange(chunks):
-        for k in range(chunk_at[c], own_end[c]):
-            fill[pair_lo[k] + 1] += 1
-            fill[pair_hi[k] + 1] += 1
+        _count_pairs(pair_lo, pair_hi, chunk_at[c], own_end[c], fill)
     for c in range(chunks):
-        for k in range(own_end[c], chunk_end[c]):
-            fill[pair_lo[k] + 1] += 1
-            fill[pair_hi[k] + 1] += 1
+        _count_pairs(pair_lo, pair_hi, own_end[c], chunk_end[c], fill)
     for p in range(v):
         fill[p + 1] += fill[p]
     for p in numba.prange(v):
         start[order[p]] = fill[p]
         degree[order[p]] = fill[p + 1] - fill[p]
     for c in numba.prange(chunks):
-        for k in range(chunk_at[c], own_end[c]):
-            a, b = pair_lo[k], pair_hi[k]
-            lists[fill[a]] = order[b]
-            fill[a] += 1
-            lists[fill[b]] = order[a]
-            fill[b] += 1
+        _scatter_pairs(order, pair_lo, pair_hi, chunk_at[c], own_end[c], fill, lists)
     for c in range(chunks):
-        for k in range(own_end[c], chunk_end[c]):
-            a, b = pair_lo[k], pair_hi[k]
-            lists[fill[a]] = order[b]
-            fill[a] += 1
-            lists[fill[b]] = order[a]
-            fill[b] += 1
+        _scatter_pairs(order, pair_lo, pair_hi, own_end[c], chunk_end[c], fill, lists)
+
+
+@numba.njit(inline="always", **_JIT)
+def _count_pairs(pair_lo: np.ndarray, pair_hi: np.ndarray, first: int, end: int, fill: np.ndarray) -> None:
+    """Counts pairs first..end-1 for both their nodes, at fill[sorted position + 1]."""
+    for k in range(first, end):
+        fill[pair_lo[k] + 1] += 1
+        fill[pair_hi[k] + 1] += 1
+
+
+@numba.njit(inline="always", **_JIT)
+def _scatter_pairs(
+    order: np.ndarray,
+    pair_lo: np.ndarray,
+    pair_hi: np.ndarray,
+    first: int,
+    end: int,
+    fill: np.ndarray,
+    lists: np.ndarray,
+) -> None:
+    """Writes pairs first..end-1 into both nodes' lists at their cursors fill[sorted position]."""
+    for k in range(first, end):
+        a, b = pair_lo[k], pair_hi[k]
+        lists[fill[a]] = order[b]
+        fill[a] += 1
+        lists[fill[b]] = order[a]
+        fill[b] += 1
 
 
 _UNUSED = np.int32(2**31 - 1)  # pads a short row for the sorting network: sorts last
