@@ -8,8 +8,9 @@ candidates at N = 100,000. Here each unordered pair of candidates is tested once
 pairs are grouped by node with a counting sort, and each node's short list is ordered in place.
 
 Cells are a hair wider than r, so a target's neighbours lie within one cell of its own in every
-dimension. Cell keys are laid out (by the caller) so that the 3 cells of a row of that 3^D block
-(all coordinates but the last fixed) are contiguous in sorted order: a target's candidates are
+dimension. Cell keys (`cell_keys`: environment, then the coordinates, the last varying fastest)
+put the 3 cells of a row of that 3^D block (all coordinates but the last fixed) next to each
+other in sorted order: a target's candidates are
 3^(D-1) ranges of sorted positions, found in a table of cell starts (or by binary search when
 occupancy is sparse); only the ranges after the target are searched, which visits each pair
 once. The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions, one rounded
