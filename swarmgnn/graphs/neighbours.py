@@ -60,7 +60,9 @@ _KEY_LIMIT = 2**62
 # tests check both) it is the vectorized code below, as on other devices.
 COMPILED_ON_CPU = True
 # The compiled cell list uses torch's thread count (`torch.set_num_threads`) from this many
-# nodes; below it one thread is faster (measured: 1,000 nodes 0.15 ms on 1 thread, 0.18 on 2).
+# nodes; below it one thread is faster. Measured (1 vs 2 threads, one process): calls back to
+# back, 2,000 nodes 0.32 vs 0.40 ms, 5,000 0.73 vs 0.63; with other work (cKDTree) between
+# calls two threads pay off from about 10,000 (1.55 vs 1.49 ms; 50,000: 9.1 vs 7.9).
 PARALLEL_MIN_NODES = 4096
 # On the CPU a few integer primitives (sort, repeat, nonzero, division) go through numpy, whose
 # kernels are 7-10x faster than torch's there (measured: torch 2.13, numpy 2.4); elsewhere, and
