@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 from torch import Tensor
 
 from swarmgnn.graphs import cell_kernel
-from swarmgnn.graphs.neighbours import radius_edges, use_dense
+from swarmgnn.graphs.neighbours import PARALLEL_MIN_NODES, radius_edges, use_dense
 
 RADIUS = 1.0
 NEIGHBOURS = 6.0
@@ -283,7 +283,8 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         "",
         f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']}, numpy {m['numpy']}, "
         f"scipy {m['scipy']}, numba {m.get('numba', '?')}, {m['torch_threads']} torch thread(s) (the "
-        "compiled cell list uses as many, from 4,096 nodes; cKDTree's `query_pairs` has one). Load average "
+        f"compiled cell list uses as many, from {PARALLEL_MIN_NODES:,} nodes; cKDTree's `query_pairs` has one). "
+        "Load average "
         f"{m['loadavg_before'][0]:.2f} before and {m['loadavg_after'][0]:.2f} after the run"
         + (
             ": **other processes were running**, so absolute times are inflated; the ratios compare"

@@ -197,6 +197,13 @@ def sort_into_cells(
 
 
 @numba.njit(inline="always", **_JIT)
+def _block_bounds(v: int, chunks: int) -> np.ndarray:
+    """`[chunks + 1]` int64: the sorted positions where each of `chunks` equal blocks starts
+    (the same blocks in every step that splits the targets)."""
+    return np.linspace(0, v, chunks + 1).astype(np.int64)
+
+
+@numba.njit(inline="always", **_JIT)
 def _first_at(first: np.ndarray, skey: np.ndarray, q: int) -> int:
     """The first sorted position whose cell key is >= q."""
     if first.size:
@@ -244,7 +251,7 @@ def _pair_search_functions(dims: int) -> tuple[Callable[..., Any], Callable[...,
         v = skey.size
         stride0 = strides[0] if dims >= 2 else 0
         stride1 = strides[1] if dims >= 3 else 0
-        bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+        bounds = _block_bounds(v, chunks)
         at = np.zeros(chunks + 1, np.int64)
         reach = np.zeros(chunks, np.int64)
         for c in numba.prange(chunks):
@@ -287,7 +294,7 @@ def _pair_search_functions(dims: int) -> tuple[Callable[..., Any], Callable[...,
         chunks = chunk_at.size - 1
         stride0 = strides[0] if dims >= 2 else 0
         stride1 = strides[1] if dims >= 3 else 0
-        bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+        bounds = _block_bounds(v, chunks)
         ends = np.empty(chunks, np.int64)
         for c in numba.prange(chunks):
             at = chunk_at[c]
@@ -346,7 +353,7 @@ def neighbour_lists(
     """
     v = order.size
     chunks = chunk_end.size
-    bounds = np.linspace(0, v, chunks + 1).astype(np.int64)
+    bounds = _block_bounds(v, chunks)
     own_end = np.empty(chunks, np.int64)  # block c's pairs before this have both nodes in c
     for c in range(chunks):
         pairs = pair_lo[chunk_at[c] : chunk_end[c]]

@@ -287,7 +287,8 @@ def _compiled_cell_edges(pos: Tensor, radius: float, loop: bool) -> Tensor:
         numba.set_num_threads(before)
         if torch.get_num_threads() != torch_threads:
             # numba's OpenMP pool and torch's are one GNU OpenMP runtime (same libgomp.so.1), and
-            # starting numba's pool (first call) sets that runtime's thread count to all cores.
+            # starting numba's pool (first call) can set that runtime's thread count to
+            # NUMBA_NUM_THREADS (all cores by default).
             torch.set_num_threads(torch_threads)
     return edge_index
 
@@ -304,19 +305,21 @@ def _compiled_cell_steps(
     per_width = 1.0 / (radius * (1.0 + _CELL_SLACK))
     low, top = cell_kernel.cell_bounds(flat, n, per_width)
     sizes = (top + 2).tolist()  # coordinates start at 1 and have one spare cell on either side
-    key = ws.take("key", (v,), np.int64)
-    if b * math.prod(sizes) < _KEY_LIMIT:
-        strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
-        steps.cell_keys(flat, n, low, per_width, strides, math.prod(sizes), key)
-    else:  # squeeze empty stretches of cell coordinates first
+    squeezed = None
+    if b * math.prod(sizes) >= _KEY_LIMIT:  # squeeze empty stretches of cell coordinates first
         coords = ws.take("coords", (v, d), np.int64)
         steps.cell_coords(flat, n, low, per_width, coords)
         squeezed, sizes = _compress_coords(torch.from_numpy(coords), spare=1)
         if b * math.prod(sizes) >= _KEY_LIMIT:
             raise ConfigError("radius", "too small for the spread of the positions (cell keys exceed int64)")
-        strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
-        steps.coord_keys(squeezed.numpy(), n, strides, math.prod(sizes), key)
-    n_keys = b * math.prod(sizes)
+    env_size = math.prod(sizes)
+    strides = np.array([math.prod(sizes[k + 1 :]) for k in range(d)], dtype=np.int64)
+    key = ws.take("key", (v,), np.int64)
+    if squeezed is None:
+        steps.cell_keys(flat, n, low, per_width, strides, env_size, key)
+    else:
+        steps.coord_keys(squeezed.numpy(), n, strides, env_size, key)
+    n_keys = b * env_size
     order, skey = ws.take("order", (v,), np.int32), ws.take("skey", (v,), np.int64)
     spos = ws.take("spos", (v, d), flat.dtype)
     # The table of cell starts, unless occupancy is sparse (cells are then binary-searched).
