@@ -2,6 +2,7 @@
 brute-force Python references on random and adversarial layouts."""
 
 import itertools
+import os
 import subprocess
 import sys
 import threading
@@ -225,17 +226,19 @@ def test_compiled_cell_list_large_result_equals_vectorized():
 
 
 def test_compiled_cell_list_keeps_torchs_thread_count():
-    """numba's OpenMP pool shares torch's runtime; starting it must not change torch's setting
-    (a fresh process, so the pool really starts here)."""
+    """numba's OpenMP pool shares torch's runtime; starting it (a fresh process, so it starts
+    here) sets the runtime to NUMBA_NUM_THREADS, and torch's own setting must come back."""
     code = (
         "import torch\n"
         "from swarmgnn.graphs import radius_edges\n"
-        "torch.set_num_threads(1)\n"
+        "torch.set_num_threads(2)\n"
+        "torch.get_num_threads()\n"
         "radius_edges(torch.rand(1, 5000, 2) * 40, 1.0, method='cells')\n"
         "print(torch.get_num_threads())\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "1"
+    env = {**os.environ, "NUMBA_NUM_THREADS": "3"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.strip() == "2"
 
 
 def test_compiled_cell_list_on_one_thread_works_in_a_forked_child():
