@@ -417,7 +417,7 @@ def test_entity_builder_knn_cap_and_large_sensing():
 
 
 def test_bench_references_agree_and_markdown_renders(tmp_path):
-    from swarmgnn.experiment import bench_graphs
+    from swarmgnn.bench import graphs as bench_graphs
 
     pos = bench_graphs.positions(3, 40)
     ours = as_set(radius_edges(pos, 1.0))

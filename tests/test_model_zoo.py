@@ -258,7 +258,7 @@ def test_dqn_trains_with_every_model_by_a_config_change(model):
 
 
 def test_bench_models_writes_json_markdown_and_plot(tmp_path):
-    from swarmgnn.experiment.bench_models import run_bench, write_results
+    from swarmgnn.bench.models import run_bench, write_results
 
     results = run_bench(sizes=[10, 50], depths=[1, 2], overhead_sizes=[50], seconds=0.0)
     paths = write_results(results, tmp_path / "bench_models.json")

@@ -1,0 +1,1 @@
+"""Speed benchmarks of swarmgnn against reference implementations, and their result files."""
