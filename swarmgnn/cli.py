@@ -37,6 +37,7 @@ def train(
 ) -> None:
     """Train a policy; writes a run folder (config, metrics CSV + TensorBoard, checkpoints)."""
     from swarmgnn.experiment.config import config_from_dict, load_config, merge, parse_overrides
+    from swarmgnn.experiment.layout import RunLayout
     from swarmgnn.experiment.train import load_run_config
     from swarmgnn.experiment.train import train as run_training
 
@@ -56,7 +57,7 @@ def train(
                 raise ConfigError("--config", "a config file is required (or --resume RUN)")
             cfg = load_config(config, extra)
             run_dir = out or Path("runs") / f"{cfg.name}-seed{cfg.seed}"
-            if (run_dir / "checkpoints" / "last.pt").exists():
+            if RunLayout(run_dir).last_checkpoint.exists():
                 raise ConfigError(
                     "--out", f"{str(run_dir)!r} already holds a trained run; use --resume or another --out"
                 )

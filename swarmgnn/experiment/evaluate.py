@@ -16,6 +16,7 @@ from swarmgnn.core.options import options_dict
 from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint
 from swarmgnn.experiment.config import ExperimentConfig
+from swarmgnn.experiment.layout import RunLayout
 from swarmgnn.experiment.stats import mean_ci, normalized
 
 Policy = Callable[[Observation, TeamEnv], Tensor]
@@ -54,7 +55,7 @@ def expert_policy(name: str, seed: int) -> Policy:
 def load_trained_net(
     config: ExperimentConfig, run_dir: Path, env: TeamEnv, checkpoint: Path | None = None
 ) -> nn.Module:
-    path = checkpoint or run_dir / "checkpoints" / "last.pt"
+    path = checkpoint or RunLayout(run_dir).last_checkpoint
     if not path.is_file():
         raise RunError(f"checkpoint: {str(path)!r} does not exist (has the run been trained?)")
     data = load_checkpoint(path)

@@ -17,15 +17,14 @@ from swarmgnn.core.seeding import rng_state, seed_everything, set_rng_state
 from swarmgnn.experiment.build import build_learner, build_policy_net, build_task, model_meta, resolve_device
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint, save_checkpoint, versions
 from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
+from swarmgnn.experiment.layout import BEST_CHECKPOINT, CHECKPOINT, RunLayout
 from swarmgnn.experiment.metrics import MetricsLogger
 
-CHECKPOINT = Path("checkpoints") / "last.pt"
-BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
 VALIDATION_SEED_OFFSET = 1_000_000  # validation episodes never share seeds with `swarmgnn eval`'s
 
 
 def load_run_config(run_dir: Path) -> ExperimentConfig:
-    path = run_dir / "config.yaml"
+    path = RunLayout(run_dir).config
     if not run_dir.is_dir():
         raise RunError(f"run: no such run folder {str(run_dir)!r}")
     if not path.is_file():
@@ -43,7 +42,7 @@ def train(
     device = resolve_device(config.device)
     torch.set_num_threads(config.threads)
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    RunLayout(run_dir).config.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     seed_everything(config.seed)
     env = build_task(config.task, seed=config.seed, device=device)
     net = build_policy_net(config, env)
@@ -170,7 +169,7 @@ def train(
     checkpoint()
     logger.close()
     summary = {"transitions": learner.transitions, "episodes": episodes, "wall_time": wall()}
-    (run_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    RunLayout(run_dir).train_summary.write_text(json.dumps(summary, indent=2))
     return summary
 
 
