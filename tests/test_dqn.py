@@ -61,7 +61,7 @@ def test_same_seed_same_run():
     runs = []
     for _ in range(2):
         dqn = _dqn(3, learning_starts=64)
-        losses = [dqn.iterate().get("loss") for _ in range(12)]
+        losses = [dqn.iterate().loss for _ in range(12)]
         runs.append((losses, [p.clone() for p in dqn.q_net.parameters()]))
     assert runs[0][0] == runs[1][0]
     assert all(torch.equal(a, b) for a, b in zip(runs[0][1], runs[1][1], strict=True))

@@ -56,7 +56,7 @@ def test_dagger_beta_decays_once_per_round() -> None:
     config = DAggerConfig(beta_decay=0.5, beta_min=0.2, round_steps=3, updates_per_round=1, batch_size=4)
     dagger = DAgger(env, policy_for(env), config, expert=GoalSeekingExpert(env.action_space))
     dagger.start(0)
-    betas = [dagger.iterate()["beta"] for _ in range(12)]
+    betas = [dagger.iterate().values["beta"] for _ in range(12)]
     assert betas == [1.0] * 3 + [0.5] * 3 + [0.25] * 3 + [0.2] * 3
     assert dagger.rounds == 4 and dagger.updates == 4
     # Default round: one episode of every environment (max_steps batched steps).
@@ -143,7 +143,7 @@ def test_bc_matches_the_goal_seeking_expert_on_held_out_states() -> None:
         predicted = policy.act(env.graph_builder(held.obs), deterministic=True)
     accuracy = float((predicted == held.actions).float().mean())
     assert accuracy > 0.85, accuracy
-    assert stats["loss"] < 0.6
+    assert stats.loss is not None and stats.loss < 0.6
 
     # On the same fresh episodes, the clone's return is close to the expert's.
     def mean_return(act) -> float:
@@ -170,7 +170,7 @@ def test_bc_records_its_dataset_from_the_expert_when_no_file_is_given() -> None:
     assert bc.expert_labels == 40 and len(bc.buffer) == 40
     assert bool((bc.buffer.storage["actions"] == 7).all())
     stats = bc.iterate()
-    assert stats["expert_labels"] == 40 and "loss" in stats
+    assert stats.values["expert_labels"] == 40 and stats.loss is not None
 
 
 # --- DAgger ------------------------------------------------------------------------------
@@ -270,7 +270,7 @@ def test_dagger_runs_on_continuous_point_flocking() -> None:
     )
     dagger.start(0)
     stats = [dagger.iterate() for _ in range(8)]
-    assert dagger.rounds == 2 and "mse" in stats[3] and torch.isfinite(torch.tensor(stats[7]["loss"]))
+    assert dagger.rounds == 2 and "mse" in stats[3].values and torch.isfinite(torch.tensor(stats[7].loss))
     assert dagger.buffer.storage["actions"].shape[1:] == (5, env.action_space.dim)
 
 

@@ -250,7 +250,7 @@ def test_dqn_trains_with_every_model_by_a_config_change(model):
     before = [p.detach().clone() for p in net.parameters()]
     dqn = build_learner(config, env, net)
     dqn.start(0)
-    losses = [dqn.iterate().get("loss") for _ in range(6)]
+    losses = [dqn.iterate().loss for _ in range(6)]
     losses = [loss for loss in losses if loss is not None]
     assert len(losses) >= 3 and all(math.isfinite(loss) for loss in losses)
     changed = [not torch.equal(a, b) for a, b in zip(before, net.parameters(), strict=True)]

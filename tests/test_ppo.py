@@ -101,7 +101,8 @@ def test_short_ppo_run_improves_its_return():
     ppo = _ppo(0)
     returns, distances = [], []
     for _ in range(12):  # one 25-step episode per environment per iteration
-        episodes = ppo.iterate()["episodes"]
+        episodes = ppo.iterate().episodes
+        assert episodes is not None
         returns.append(float(episodes["episode_return"].mean()))
         distances.append(float(episodes["metric/final_goal_distance"].mean()))
     assert ppo.transitions == 12 * 25 * 64
@@ -199,7 +200,8 @@ def test_ppo_on_continuous_actions_sends_actions_inside_the_box(squash):
     ppo = PPO(env, policy, PPOConfig(rollout_steps=4, epochs=2, minibatch_size=8, lr_schedule="constant"))
     ppo.start(0)
     stats = ppo.iterate()
-    assert all(torch.isfinite(torch.tensor(float(stats[k]))) for k in ("loss", "policy_loss", "value_loss", "entropy"))
+    losses = [stats.loss] + [stats.values[k] for k in ("policy_loss", "value_loss", "entropy")]
+    assert all(torch.isfinite(torch.tensor(float(loss))) for loss in losses)
     actions = torch.stack(sent)
     assert actions.shape == (4, 8, 4, 2)
     assert bool((actions >= -1).all() and (actions <= 1).all())

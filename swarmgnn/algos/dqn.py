@@ -19,6 +19,7 @@ from swarmgnn.algos.replay import NStepWindow, ReplayBuffer
 from swarmgnn.algos.schedules import EpsilonSchedule
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.learner import IterationStats, Learner
 
 
 @dataclass
@@ -72,7 +73,7 @@ class DQNConfig:
         check_optimizer(self.optimizer)
 
 
-class DQN:
+class DQN(Learner):
     """Collects from a `TeamEnv` with epsilon-greedy actions and learns Q-values.
 
     Call `iterate()` repeatedly: one batched env step (B transitions) then
@@ -98,6 +99,8 @@ class DQN:
         q_net: maps a `GraphBatch` to Q-values `[B, N, n_actions]`.
         expert: optional object with `act(state) -> [B, N]`, used only for exploration.
     """
+
+    log_keys: tuple[str, ...] = ()  # no learner-specific stats: loss and epsilon have their own columns
 
     def __init__(self, env: TeamEnv, q_net: nn.Module, config: DQNConfig, expert: Expert | None = None) -> None:
         config.validate()
@@ -153,9 +156,10 @@ class DQN:
             expert_taken = explore & use_expert
         return torch.where(explore, exploratory, greedy), expert_taken
 
-    def iterate(self) -> dict[str, object]:
-        """One batched env step and its updates. Returns scalars and, at episode ends,
-        `episodes`: the step's info restricted to the finished environments."""
+    def iterate(self) -> IterationStats:
+        """One batched env step and its updates: the epsilon it acted with, the mean loss of
+        the updates (once learning has started) and, at episode ends, `episodes`: the step's
+        info restricted to the finished environments."""
         if self.obs is None:
             raise RuntimeError("call start(seed) first")
         epsilon = self.epsilon(self.transitions)
@@ -171,15 +175,15 @@ class DQN:
         self.obs = result.obs
         self.transitions += self.env.num_envs
 
-        stats: dict[str, object] = {"epsilon": epsilon}
+        stats = IterationStats(epsilon=epsilon)
         if len(self.buffer) >= min(self.config.learning_starts, self.config.buffer_size):
             losses = [self.update() for _ in range(self.config.updates_per_step)]
             if losses:
-                stats["loss"] = sum(losses) / len(losses)
+                stats.loss = sum(losses) / len(losses)
         self._sync_target()
         done = result.done
         if bool(done.any()):
-            stats["episodes"] = {k: v[done] for k, v in result.info.items() if k != "team_reward"}
+            stats.episodes = {k: v[done] for k, v in result.info.items() if k != "team_reward"}
         return stats
 
     def update(self) -> float:

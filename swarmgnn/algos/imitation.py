@@ -23,9 +23,10 @@ from torch.distributions import Distribution
 
 from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
 from swarmgnn.algos.optim import check_optimizer, make_optimizer
-from swarmgnn.core.env import Expert, Observation, TeamEnv
+from swarmgnn.core.env import Expert, Observation, StepResult, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.core.learner import IterationStats, Learner
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
 
 MIXTURES = ("env", "robot")
@@ -82,7 +83,7 @@ def _check_common(config: BCConfig | DAggerConfig) -> None:
         )
 
 
-class _Imitation:
+class _Imitation(Learner):
     """What BC and DAgger share: the optimizer, gradient steps on a `LabelBuffer`, acting, counters."""
 
     log_keys: tuple[str, ...] = ("expert_labels", "accuracy", "mse", "beta")  # logged by the training loop
@@ -131,10 +132,16 @@ class _Imitation:
                 totals[key] = totals.get(key, 0.0) + value
         return {key: value / steps for key, value in totals.items()} if steps else {}
 
-    def _episodes(self, result: object, stats: dict[str, object]) -> None:
-        done = result.done  # type: ignore[attr-defined]
-        if bool(done.any()):
-            stats["episodes"] = {k: v[done] for k, v in result.info.items() if k != "team_reward"}  # type: ignore[attr-defined]
+    def _stats(self, result: StepResult, trained: dict[str, float], **values: float) -> IterationStats:
+        """An iteration's stats: the mean loss and diagnostics of its gradient steps (`trained`, as
+        `train_steps` returns them; empty when it took none), `values`, the expert labels so far,
+        and the episodes that ended with `result`'s step."""
+        diagnostics = dict(trained)
+        loss = diagnostics.pop("loss", None)
+        done = result.done
+        episodes = {k: v[done] for k, v in result.info.items() if k != "team_reward"} if bool(done.any()) else None
+        values = {**values, **diagnostics, "expert_labels": float(self.expert_labels)}
+        return IterationStats(episodes=episodes, loss=loss, values=values)
 
     def _common_state(self) -> dict[str, object]:
         return {
@@ -240,16 +247,15 @@ class BC(_Imitation):
             self._fill(self.dataset)
         super().start(seed)
 
-    def iterate(self) -> dict[str, object]:
+    def iterate(self) -> IterationStats:
+        """`updates_per_step` gradient steps, then one batched env step of the policy's own actions."""
         if self.obs is None:
             raise RuntimeError("call start(seed) first")
-        stats: dict[str, object] = dict(self.train_steps(self.config.updates_per_step))
+        trained = self.train_steps(self.config.updates_per_step)
         result = self.env.step(self.policy_actions(self.obs))
         self.obs = result.obs
         self.transitions += self.env.num_envs
-        stats["expert_labels"] = self.expert_labels
-        self._episodes(result, stats)
-        return stats
+        return self._stats(result, trained)
 
     def state_dict(self) -> dict[str, object]:
         return self._common_state()
@@ -347,7 +353,9 @@ class DAgger(_Imitation):
             use_expert = use_expert.unsqueeze(-1)
         return torch.where(use_expert, expert_actions, learner.to(expert_actions.dtype))
 
-    def iterate(self) -> dict[str, object]:
+    def iterate(self) -> IterationStats:
+        """One batched step of the beta-mixture, its states labelled; at a round's end, the round's
+        gradient steps. Its stats hold the beta it acted with."""
         if self.obs is None:
             raise RuntimeError("call start(seed) first")
         beta = self.beta
@@ -361,14 +369,12 @@ class DAgger(_Imitation):
         self.transitions += self.env.num_envs
         self.round_step += 1
 
-        stats: dict[str, object] = {"beta": beta}
+        trained: dict[str, float] = {}
         if self.round_step >= self.round_length:
-            stats.update(self.train_steps(self.config.updates_per_round))
+            trained = self.train_steps(self.config.updates_per_round)
             self.rounds += 1
             self.round_step = 0
-        stats["expert_labels"] = self.expert_labels
-        self._episodes(result, stats)
-        return stats
+        return self._stats(result, trained, beta=beta)
 
     def state_dict(self) -> dict[str, object]:
         return {**self._common_state(), "rounds": self.rounds, "round_step": self.round_step}

@@ -28,6 +28,7 @@ from torch import Tensor, nn
 from swarmgnn.algos.rollout import Rollout, collect, gae
 from swarmgnn.core.env import Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.learner import IterationStats, Learner
 
 LR_SCHEDULES = ("constant", "linear")
 
@@ -91,7 +92,7 @@ class PPOConfig:
             raise ConfigError("learner.options.target_kl", f"must be > 0 or null, got {self.target_kl}")
 
 
-class PPO:
+class PPO(Learner):
     """Clipped-surrogate PPO for an `ActorCritic` policy over a `TeamEnv`.
 
     Args:
@@ -101,7 +102,7 @@ class PPO:
         config: `PPOConfig`.
     """
 
-    log_keys = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "lr")
+    log_keys: tuple[str, ...] = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "lr")
 
     def __init__(self, env: TeamEnv, policy: nn.Module, config: PPOConfig) -> None:
         config.validate()
@@ -128,8 +129,9 @@ class PPO:
             return cfg.lr
         return cfg.lr * max(0.0, 1.0 - self.transitions / cfg.total_steps)
 
-    def iterate(self) -> dict[str, object]:
-        """One rollout and its update. Returns mean losses and `episodes` (info of the episodes that ended)."""
+    def iterate(self) -> IterationStats:
+        """One rollout and its update: the update's mean loss, its means of the other `log_keys`
+        (the learning rate it used among them), and `episodes` (info of the episodes that ended)."""
         if self.obs is None:
             raise RuntimeError("call start(seed) first")
         lr = self.current_lr()
@@ -139,9 +141,10 @@ class PPO:
         rollout, self.obs, finished = collect(self.env, self.policy, self.obs, self.config.rollout_steps)
         self.policy.train()
         self.transitions += rollout.num_steps
-        stats: dict[str, object] = {**self.update(rollout), "lr": lr}
+        means = self.update(rollout)
+        stats = IterationStats(loss=means.pop("loss"), values={**means, "lr": float(lr)})
         if finished:
-            stats["episodes"] = {k: torch.cat([f[k] for f in finished]) for k in finished[0]}
+            stats.episodes = {k: torch.cat([f[k] for f in finished]) for k in finished[0]}
         return stats
 
     def advantages(self, rollout: Rollout) -> tuple[Tensor, Tensor]:

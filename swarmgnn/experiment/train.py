@@ -74,7 +74,7 @@ def train(
         "env_steps_per_s",
         "wall_time",
     ]
-    extra_keys = tuple(getattr(learner, "log_keys", ()))  # learner-specific stats, averaged per row
+    extra_keys = learner.log_keys  # learner-specific stats, averaged per row
     columns += ["validation_return"] + [f"metric/{m}" for m in env.metric_names] + list(extra_keys)
     columns += [f"validation/{m}" for m in env.metric_names]  # the task's metrics on the greedy episodes
     logger = MetricsLogger(run_dir, columns, keep_until=learner.transitions if resume else None)
@@ -120,14 +120,14 @@ def train(
         task_id = bar.add_task(config.name, total=total, completed=learner.transitions, ret="-")
         while learner.transitions < total:
             stats = learner.iterate()
-            last_eps = float(stats.get("epsilon", float("nan")))
-            if "loss" in stats:
-                losses.append(float(stats["loss"]))
+            last_eps = float("nan") if stats.epsilon is None else stats.epsilon
+            if stats.loss is not None:
+                losses.append(stats.loss)
             for key in extra_keys:
-                if key in stats:
-                    extras[key].append(float(stats[key]))  # type: ignore[arg-type]
-            if "episodes" in stats:
-                finished = stats["episodes"]
+                if key in stats.values:
+                    extras[key].append(stats.values[key])
+            if stats.episodes is not None:
+                finished = stats.episodes
                 episodes += int(finished["episode_return"].numel())
                 for key, value in finished.items():
                     pending.setdefault(key, []).extend(value.float().tolist())
@@ -142,7 +142,7 @@ def train(
                 row = {
                     "transitions": learner.transitions,
                     "episodes": episodes,
-                    "updates": getattr(learner, "updates", 0),
+                    "updates": learner.updates,
                     "episode_return": _mean(pending.get("episode_return", [])),
                     "loss": _mean(losses),
                     "epsilon": last_eps,
