@@ -1,18 +1,41 @@
-"""The `swarmgnn bench` commands: speed benchmarks, each writing JSON and Markdown results."""
+"""`swarmgnn bench NAME`: run one benchmark and write its JSON, Markdown (and PNG) results.
+
+Every benchmark takes `--quick` (the same measurements and JSON keys, fewer sizes and shorter
+budgets: under a minute on 2 cores) and `--out FILE.json` (the .md and .png go beside it).
+Options left out take the full run's value, or the quick run's with `--quick`. The benchmark
+modules import torch, PyG and friends, so each command imports its module only when it runs.
+"""
 
 from __future__ import annotations
 
-import json
-import sys
+import importlib
+import shlex
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 
+from swarmgnn.bench.settings import FULL, QUICK, settings, text
 from swarmgnn.core.errors import ConfigError, SwarmgnnError
+from swarmgnn.core.parsing import int_list
 
-console = Console(width=None if sys.stdout.isatty() else 160)
+bench_app = typer.Typer(
+    help="speed benchmarks, as ratios against reference runs in the same process", no_args_is_help=True
+)
+
+Quick = Annotated[
+    bool, typer.Option("--quick", help="fewer sizes and shorter budgets (under a minute), the same JSON keys")
+]
+
+
+def _out(bench: str) -> Any:
+    return typer.Option(
+        "--out", "-o", help=f"JSON results; the .md{' and .png' if bench in ('graphs', 'models') else ''} beside it"
+    )
+
+
+def _default(bench: str, name: str, unit: str = "") -> str:
+    return f"default {text(FULL[bench][name])}{unit}, with --quick {text(QUICK[bench][name])}{unit}"
 
 
 def _fail(err: Exception) -> None:
@@ -20,120 +43,165 @@ def _fail(err: Exception) -> None:
     raise typer.Exit(code=2)
 
 
-bench_app = typer.Typer(help="speed benchmarks, as ratios against reference runs in the same process")
+def _positive(value: float | None, field: str, unit: str = "seconds") -> float | None:
+    if value is not None and not value > 0:
+        raise ConfigError(field, f"must be a number of {unit} > 0, got {value:g}")
+    return value
+
+
+def _at_least_one(value: int | None, field: str) -> int | None:
+    if value is not None and value < 1:
+        raise ConfigError(field, f"must be an integer >= 1, got {value}")
+    return value
+
+
+def _ints(value: str | None, field: str) -> tuple[int, ...] | None:
+    return None if value is None else tuple(int_list(value, field))
+
+
+def _check_out(out: Path) -> None:
+    if out.suffix != ".json":
+        raise ConfigError("--out", f"must name a .json file (the .md and .png go beside it), got {str(out)!r}")
+
+
+def _command(bench: str, quick: bool, out: Path, given: dict[str, Any]) -> str:
+    """The command line of this run: the options given (None: left out), `--quick` and `--out`."""
+    words = ["swarmgnn", "bench", bench, *(["--quick"] if quick else [])]
+    for name, value in given.items():
+        flag = "--" + name.replace("_", "-")
+        if value is True:
+            words.append(flag)
+        elif value is not None and value is not False:
+            words += [flag, text(value)]
+    return " ".join([*words, "--out", shlex.quote(str(out))])
+
+
+def _run(bench: str, quick: bool, out: Path, given: dict[str, Any], **options: Any) -> None:
+    """Import the benchmark module, run it with `options`, write the result files and list them;
+    `given` holds the options as given on the command line, for the page to show."""
+    module = importlib.import_module(f"swarmgnn.bench.{bench}")
+    try:
+        results = module.run_bench(**options)
+        paths = module.write(results, out, _command(bench, quick, out, given))
+    except SwarmgnnError as err:
+        _fail(err)
+    typer.echo(paths[1].read_text())
+    for path in paths:
+        typer.echo(f"written {path}")
 
 
 @bench_app.command("dqn")
-def bench_dqn(
-    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results")] = Path("docs/results/bench_dqn.json"),
-    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 5.0,
+def dqn(
+    quick: Quick = False,
+    out: Annotated[Path, _out("dqn")] = Path("docs/results/bench_dqn.json"),
+    seconds: Annotated[
+        float | None, typer.Option(help=f"time budget per measured loop ({_default('dqn', 'seconds', ' s')})")
+    ] = None,
     time_to_target: Annotated[bool, typer.Option(help="also race both to normalized return 0.8 on T1")] = False,
     cap_minutes: Annotated[float, typer.Option(help="cap of the time-to-target race, per side")] = 30.0,
 ) -> None:
     """swarmgnn's batched DQN vs a thesis-style reference loop: collection, updates, graphs."""
-    from swarmgnn.bench.dqn import run_bench
-
-    results = run_bench(seconds=seconds, time_to_target=time_to_target, cap_minutes=cap_minutes)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    console.print_json(json.dumps(results))
-    console.print(f"written {out}")
+    try:
+        _check_out(out)
+        opts = settings("dqn", quick, seconds=_positive(seconds, "--seconds"))
+        _positive(cap_minutes, "--cap-minutes", "minutes")
+    except SwarmgnnError as err:
+        _fail(err)
+    given = {
+        "seconds": seconds,
+        "time_to_target": time_to_target,
+        "cap_minutes": cap_minutes if time_to_target else None,
+    }
+    _run("dqn", quick, out, given, seconds=opts["seconds"], time_to_target=time_to_target, cap_minutes=cap_minutes)
 
 
 @bench_app.command("ppo")
-def bench_ppo(
-    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results (markdown next to it)")] = Path(
-        "docs/results/bench_ppo.json"
-    ),
-    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 5.0,
-    sizes: Annotated[str, typer.Option(help="numbers of environments B")] = "64,256,1024",
+def ppo(
+    quick: Quick = False,
+    out: Annotated[Path, _out("ppo")] = Path("docs/results/bench_ppo.json"),
+    seconds: Annotated[
+        float | None, typer.Option(help=f"time budget per measured loop ({_default('ppo', 'seconds', ' s')})")
+    ] = None,
+    sizes: Annotated[str | None, typer.Option(help=f"numbers of environments B ({_default('ppo', 'sizes')})")] = None,
 ) -> None:
     """PPO on T1: env-steps/s of batched collection and of updates at each B (1 thread)."""
-    from swarmgnn.bench.ppo import markdown, run_bench
-
     try:
-        values = tuple(int(v) for v in sizes.split(",") if v.strip())
-    except ValueError:
-        _fail(ConfigError("--sizes", f"expected comma-separated integers, got {sizes!r}"))
-    if not values or min(values) < 1:
-        _fail(ConfigError("--sizes", f"expected integers >= 1, got {sizes!r}"))
-    if seconds <= 0:
-        _fail(ConfigError("--seconds", f"must be > 0, got {seconds}"))
-    results = run_bench(values, seconds=seconds)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    out.with_suffix(".md").write_text(markdown(results))
-    console.print(markdown(results))
-    console.print(f"written {out} and {out.with_suffix('.md')}")
+        _check_out(out)
+        opts = settings("ppo", quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes"))
+    except SwarmgnnError as err:
+        _fail(err)
+    _run("ppo", quick, out, {"seconds": seconds, "sizes": sizes}, sizes=opts["sizes"], seconds=opts["seconds"])
 
 
 @bench_app.command("graphs")
-def bench_graphs(
-    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results; .md and .png beside it")] = Path(
-        "docs/results/bench_graphs.json"
-    ),
-    repeats: Annotated[int, typer.Option(help="timed calls per method (median)")] = 7,
-    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+def graphs(
+    quick: Quick = False,
+    out: Annotated[Path, _out("graphs")] = Path("docs/results/bench_graphs.json"),
+    repeats: Annotated[
+        int | None, typer.Option(help=f"timed calls per method, at least (median; {_default('graphs', 'repeats')})")
+    ] = None,
+    threads: Annotated[int, typer.Option(help="torch threads (the compiled cell list uses as many)")] = 1,
 ) -> None:
-    """Radius-graph build time and peak memory vs N: swarmgnn vs dense torch and scipy's cKDTree."""
-    from swarmgnn.bench.graphs import run_bench, write_results
+    """Radius-graph build time and peak memory vs N: swarmgnn vs dense torch and scipy's cKDTree.
 
-    if threads < 1:
-        _fail(ConfigError("--threads", f"must be >= 1, got {threads}"))
-    if repeats < 1:
-        _fail(ConfigError("--repeats", f"must be >= 1, got {repeats}"))
-    results = run_bench(repeats=repeats, threads=threads)
-    for path in write_results(results, out):
-        console.print(f"written {path}")
+    --quick times N = 100 to 10,000 (not 100,000), one batched layout and a shorter crossover sweep."""
+    try:
+        _check_out(out)
+        opts = settings("graphs", quick, repeats=_at_least_one(repeats, "--repeats"))
+        _at_least_one(threads, "--threads")
+    except SwarmgnnError as err:
+        _fail(err)
+    _run("graphs", quick, out, {"repeats": repeats, "threads": threads}, threads=threads, **opts)
 
 
 @bench_app.command("models")
-def bench_models(
-    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results; .md and .png beside it")] = Path(
-        "docs/results/bench_models.json"
-    ),
-    sizes: Annotated[str, typer.Option(help="team sizes N")] = "10,100,1000,10000",
-    depths: Annotated[str, typer.Option(help="layers / core steps K")] = "1,2,3,4",
-    overhead_sizes: Annotated[str, typer.Option(help="N of the GAT overhead check")] = "1000,10000",
-    seconds: Annotated[float, typer.Option(help="time budget of one latency measurement")] = 0.5,
+def models(
+    quick: Quick = False,
+    out: Annotated[Path, _out("models")] = Path("docs/results/bench_models.json"),
+    sizes: Annotated[str | None, typer.Option(help=f"team sizes N ({_default('models', 'sizes')})")] = None,
+    depths: Annotated[str | None, typer.Option(help=f"layers / core steps K ({_default('models', 'depths')})")] = None,
+    overhead_sizes: Annotated[
+        str | None, typer.Option(help=f"N of the GAT overhead check ({_default('models', 'overhead_sizes')})")
+    ] = None,
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget of one latency measurement ({_default('models', 'seconds', ' s')})"),
+    ] = None,
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
 ) -> None:
     """Forward latency of GAT, TransformerConv and GN-MLP vs N and K; gnn GAT vs bare PyG GATConv layers."""
-    from swarmgnn.bench.models import run_bench, write_results
-
     try:
-        if threads < 1:
-            raise ConfigError("--threads", f"must be >= 1, got {threads}")
-        values = {}
-        for name, text in (("--sizes", sizes), ("--depths", depths), ("--overhead-sizes", overhead_sizes)):
-            try:
-                values[name] = [int(v) for v in text.split(",") if v.strip()]
-            except ValueError:
-                raise ConfigError(name, f"expected comma-separated integers, got {text!r}") from None
-            if not values[name] or min(values[name]) < 1:
-                raise ConfigError(name, f"expected integers >= 1, got {text!r}")
+        _check_out(out)
+        opts = settings(
+            "models",
+            quick,
+            sizes=_ints(sizes, "--sizes"),
+            depths=_ints(depths, "--depths"),
+            overhead_sizes=_ints(overhead_sizes, "--overhead-sizes"),
+            seconds=_positive(seconds, "--seconds"),
+        )
+        _at_least_one(threads, "--threads")
     except SwarmgnnError as err:
         _fail(err)
-    results = run_bench(
-        values["--sizes"], values["--depths"], values["--overhead-sizes"], seconds=seconds, threads=threads
-    )
-    for path in write_results(results, out):
-        console.print(f"written {path}")
+    given = {"sizes": sizes, "depths": depths, "overhead_sizes": overhead_sizes, "seconds": seconds, "threads": threads}
+    _run("models", quick, out, given, threads=threads, **opts)
 
 
 @bench_app.command("flocking")
-def bench_flocking(
-    out: Annotated[Path, typer.Option("--out", "-o", help="JSON results (markdown next to it)")] = Path(
-        "docs/results/bench_flocking.json"
-    ),
-    seconds: Annotated[float, typer.Option(help="time budget per measured loop")] = 3.0,
+def flocking(
+    quick: Quick = False,
+    out: Annotated[Path, _out("flocking")] = Path("docs/results/bench_flocking.json"),
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget per measured loop ({_default('flocking', 'seconds', ' s')})"),
+    ] = None,
 ) -> None:
-    """Point-mass flocking: env + policy robot-steps/s; sparse delayed aggregation vs dense operators."""
-    from swarmgnn.bench.flocking import markdown, run_bench
+    """Point-mass flocking: env + policy robot-steps/s; sparse delayed aggregation vs dense operators.
 
-    results = run_bench(seconds=seconds)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    out.with_suffix(".md").write_text(markdown(results))
-    console.print(markdown(results))
-    console.print(f"written {out} and {out.with_suffix('.md')}")
+    --quick runs 1 x 2,000 robots instead of 1 x 10,000 and aggregation at N = 100 and 1,000."""
+    try:
+        _check_out(out)
+        opts = settings("flocking", quick, seconds=_positive(seconds, "--seconds"))
+    except SwarmgnnError as err:
+        _fail(err)
+    _run("flocking", quick, out, {"seconds": seconds}, **opts)

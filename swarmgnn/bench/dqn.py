@@ -8,11 +8,10 @@ every step, stores one PyG `Data` graph per step in a deque and merges sampled g
 
 from __future__ import annotations
 
-import os
-import platform
 import random
 import time
 from collections import deque
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -21,6 +20,8 @@ from torch import nn
 from torch_geometric.data import Batch, Data
 
 from swarmgnn.algos.dqn import DQN, DQNConfig
+from swarmgnn.bench import machine, settings
+from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.stats import normalized
@@ -28,6 +29,7 @@ from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.models import build_model
 
 N_AGENTS = 5
+FULL = settings.FULL["dqn"]
 
 
 class ThesisStyleReference:
@@ -112,16 +114,21 @@ def _swarmgnn_dqn(num_envs: int, seed: int = 0) -> DQN:
     return dqn
 
 
-def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: float = 30.0) -> dict[str, Any]:
+def run_bench(
+    seconds: float = FULL["seconds"],
+    time_to_target: bool = False,
+    cap_minutes: float = 30.0,
+    replay_fill: int = 1000,
+) -> dict[str, Any]:
+    """Collection and update speed of both sides and the graph build time, on one torch thread;
+    with `time_to_target` also the training race of `_race`.
+
+    Updates are timed once both replay memories hold `replay_fill` transitions."""
     torch.set_num_threads(1)
     torch.manual_seed(0)
     random.seed(0)
     results: dict[str, Any] = {
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "torch_threads": 1,
-        },
+        "machine": machine.machine_info(),
         "task": "go_to_position",
         "n_agents": N_AGENTS,
     }
@@ -137,12 +144,12 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
         collection[f"ratio_B{b}"] = rate / ref_collect
     results["collection"] = collection
 
-    while len(ref.memory) < 1000:
+    while len(ref.memory) < replay_fill:
         ref.collect_step()
     calls, elapsed = timed_calls(ref.update, seconds)
     ref_updates = calls * 256 / elapsed
     dqn = _swarmgnn_dqn(32)
-    while len(dqn.buffer) < 1000:
+    while len(dqn.buffer) < replay_fill:
         dqn.iterate()
     calls, elapsed = timed_calls(dqn.update, seconds)
     ours = calls * 256 / elapsed
@@ -159,7 +166,60 @@ def run_bench(seconds: float = 5.0, time_to_target: bool = False, cap_minutes: f
     results["graph_build_B256_N12_ms"] = 1000 * elapsed / calls
     if time_to_target:
         results["time_to_target"] = _race(cap_minutes)
+    machine.finish(results["machine"])
     return results
+
+
+def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
+    """The page `files.markdown`: collection, update and graph-build speeds against the reference."""
+    c, u = results["collection"], results["updates"]
+    lines = [
+        *heading("dqn", command, files),
+        f"T1 (go to position), {results['n_agents']} robots, the `gat_q` network, 1 torch thread. The reference is",
+        "written like the thesis code: one VMAS environment, edge lists from a Python double loop every step,",
+        "one PyG `Data` graph per step in a deque, `Batch.from_data_list` for every update.",
+        machine.describe(results["machine"]),
+        "",
+        "| measure | reference | swarmgnn | ratio |",
+        "|---|---|---|---|",
+    ]
+    for key in c:
+        if key.startswith("swarmgnn_B"):
+            b = key.removeprefix("swarmgnn_B").split("_")[0]
+            lines.append(
+                f"| collection robot-steps/s, B = {b} | {c['reference_robot_steps_per_s']:,.0f} | "
+                f"{c[key]:,.0f} | {c[f'ratio_B{b}']:.1f}x |"
+            )
+    lines += [
+        f"| update transitions/s (batch {u['batch_size']}) | {u['reference_transitions_per_s']:,.0f} | "
+        f"{u['swarmgnn_transitions_per_s']:,.0f} | {u['ratio']:.2f}x |",
+        "",
+        f"Graph build of B = 256 environments of 12 robots: {results['graph_build_B256_N12_ms']:.3f} ms.",
+    ]
+    race = results.get("time_to_target")
+    if race:
+        lines += [
+            "",
+            f"Training time to normalized return 0.8 (cap {race['cap_s']:.0f} s per side, scored every "
+            f"{race['check_every_s']:.0f} s on {race['score_episodes']} episodes):",
+            "",
+            "| side | seconds to 0.8 | best normalized return |",
+            "|---|---|---|",
+        ]
+        for side in ("swarmgnn", "reference"):
+            r = race[side]
+            reached = "not reached" if r["seconds_to_0.8"] is None else f"{r['seconds_to_0.8']:.0f}"
+            lines.append(f"| {side} | {reached} | {r['best_normalized']:.3f} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write(results: dict[str, Any], out: Path, command: str | None = None) -> list[Path]:
+    """Write `out` (JSON) and the Markdown table beside it.
+
+    The page shows `command`, by default `swarmgnn bench dqn --out OUT`.
+    """
+    return write_results(results, out, markdown, command or f"swarmgnn bench dqn --out {out}")
 
 
 def _race(cap_minutes: float, check_every_s: float = 20.0) -> dict[str, Any]:

@@ -14,14 +14,15 @@ aggregation against the dense operator products of the original code, in one pro
 
 from __future__ import annotations
 
-import os
-import platform
 import resource
+from pathlib import Path
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from swarmgnn.bench import machine, settings
+from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step
@@ -30,16 +31,7 @@ from swarmgnn.models.actor_critic import build_actor_critic
 
 LEVELS = 3
 FEATURES = 6
-
-
-def _machine() -> dict[str, Any]:
-    return {
-        "cpu_count": os.cpu_count(),
-        "processor": platform.processor() or platform.machine(),
-        "torch": torch.__version__,
-        "torch_threads": torch.get_num_threads(),
-        "load_average_1_5_15": list(os.getloadavg()),
-    }
+FULL = settings.FULL["flocking"]
 
 
 def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any]:
@@ -135,31 +127,38 @@ def aggregation_speed(n_agents: int, seconds: float, radius: float = 1.0) -> dic
     return out
 
 
-def run_bench(seconds: float = 3.0) -> dict[str, Any]:
+def run_bench(
+    seconds: float = FULL["seconds"],
+    rollout_sizes: tuple[tuple[int, int], ...] = FULL["rollout_sizes"],
+    aggregation_sizes: tuple[int, ...] = FULL["aggregation_sizes"],
+) -> dict[str, Any]:
+    """Env + policy speed at each (B, N) of `rollout_sizes` and sparse vs dense aggregation at each
+    N of `aggregation_sizes`, on one torch thread; `seconds` is the budget of one measured loop."""
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    results: dict[str, Any] = {"machine": _machine(), "levels": LEVELS, "rollout": [], "aggregation": []}
-    for b, n in ((64, 100), (1, 10_000)):
+    results: dict[str, Any] = {"machine": machine.machine_info(), "levels": LEVELS, "rollout": [], "aggregation": []}
+    for b, n in rollout_sizes:
         results["rollout"].append(rollout_speed(b, n, seconds))
-    for n in (100, 1_000, 5_000):
+    for n in aggregation_sizes:
         results["aggregation"].append(aggregation_speed(n, seconds))
-    results["machine"]["load_average_after"] = list(os.getloadavg())
+    machine.finish(results["machine"])
     results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return results
 
 
-def markdown(results: dict[str, Any]) -> str:
-    """The tables of `docs/results/bench_flocking.md`."""
-    m = results["machine"]
+def write(results: dict[str, Any], out: Path, command: str | None = None) -> list[Path]:
+    """Write `out` (JSON) and the Markdown tables beside it.
+
+    The page shows `command`, by default `swarmgnn bench flocking --out OUT`.
+    """
+    return write_results(results, out, markdown, command or f"swarmgnn bench flocking --out {out}")
+
+
+def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
+    """The page `files.markdown`: the env + policy table and the aggregation table."""
     lines = [
-        "# `swarmgnn bench flocking`",
-        "",
-        "    swarmgnn bench flocking --seconds 3    # writes docs/results/bench_flocking.{json,md}",
-        "",
-        f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']} CPU, "
-        f"{m['torch_threads']} torch thread; load average (1, 5, 15 min) before "
-        f"{', '.join(f'{v:.2f}' for v in m['load_average_1_5_15'])}, after "
-        f"{', '.join(f'{v:.2f}' for v in m['load_average_after'])} (the machine is shared).",
+        *heading("flocking", command, files),
+        machine.describe(results["machine"]),
         "",
         "## Env + policy (K = 3 `delayed_filter` actor, graph built every step)",
         "",

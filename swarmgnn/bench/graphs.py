@@ -18,48 +18,33 @@ from __future__ import annotations
 
 import ctypes
 import gc
-import json
 import math
-import os
-import platform
 import statistics
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
-import numpy as np
-import scipy
 import torch
 from scipy.spatial import cKDTree
 from torch import Tensor
 
+from swarmgnn.bench import machine, settings
+from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.graphs import cell_kernel
 from swarmgnn.graphs.neighbours import PARALLEL_MIN_NODES, radius_edges, use_dense
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 RADIUS = 1.0
 NEIGHBOURS = 6.0
-SINGLE = (100, 1_000, 10_000, 100_000)
-BATCHED = ((256, 12), (1024, 5))
-# Crossover sweep for `auto`: swarmgnn's dense vs cell-list builder.
-CROSSOVER = (
-    (1, 50),
-    (1, 100),
-    (1, 130),
-    (1, 200),
-    (1, 400),
-    (64, 12),
-    (64, 25),
-    (64, 35),
-    (64, 50),
-    (64, 100),
-    (256, 25),
-    (256, 35),
-)
+FULL = settings.FULL["graphs"]
 DENSE_LIMIT_BYTES = 2 * 1024**3  # the dense reference holds ~5 bytes per pair (distance + mask)
 SLOW_CALL_S = 0.5  # methods slower than this get at most 3 timed calls
 MAX_ROUNDS = 200
+PACKAGES = ("scipy",)
 
 
 def arena_side(n: int, radius: float = RADIUS, neighbours: float = NEIGHBOURS) -> float:
@@ -68,6 +53,7 @@ def arena_side(n: int, radius: float = RADIUS, neighbours: float = NEIGHBOURS) -
 
 
 def positions(b: int, n: int, seed: int = 0) -> Tensor:
+    """`[b, n, 2]` uniform positions in the square of `arena_side(n)`."""
     g = torch.Generator().manual_seed(seed)
     return torch.rand(b, n, 2, generator=g) * arena_side(n)
 
@@ -195,9 +181,9 @@ def _case(b: int, n: int, repeats: int) -> dict[str, Any]:
     }
 
 
-def _crossover(repeats: int) -> list[dict[str, Any]]:
+def _crossover(repeats: int, layouts: tuple[tuple[int, int], ...] = FULL["crossover"]) -> list[dict[str, Any]]:
     rows = []
-    for b, n in CROSSOVER:
+    for b, n in layouts:
         pos = positions(b, n, seed=1)
         times, _ = _time_interleaved(
             {m: (lambda m=m, pos=pos: swarmgnn_builder(pos, RADIUS, m)) for m in ("dense", "cells")}, repeats
@@ -214,38 +200,36 @@ def _crossover(repeats: int) -> list[dict[str, Any]]:
     return rows
 
 
-def run_bench(repeats: int = 7, threads: int = 1) -> dict[str, Any]:
+def run_bench(
+    repeats: int = FULL["repeats"],
+    threads: int = 1,
+    single: tuple[int, ...] = FULL["single"],
+    batched: tuple[tuple[int, int], ...] = FULL["batched"],
+    crossover: tuple[tuple[int, int], ...] = FULL["crossover"],
+) -> dict[str, Any]:
+    """The cases (one environment of each N in `single`, then each (B, N) of `batched`) and the
+    dense vs cell-list sweep over the (B, N) of `crossover`, on `threads` torch threads."""
     torch.set_num_threads(threads)
-    load_before = os.getloadavg()
-    cases = [_case(1, n, repeats) for n in SINGLE] + [_case(b, n, repeats) for b, n in BATCHED]
-    crossover = _crossover(repeats)
-    load_after = os.getloadavg()
+    info = machine.machine_info(PACKAGES)
+    cases = [_case(1, n, repeats) for n in single] + [_case(b, n, repeats) for b, n in batched]
+    crossover_rows = _crossover(repeats, crossover)
+    info["numba_threading_layer"] = _numba_layer()
+    machine.finish(info)
     return {
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "torch": torch.__version__,
-            "numpy": np.__version__,
-            "scipy": scipy.__version__,
-            "numba": numba.__version__,
-            "numba_threading_layer": _numba_layer(),
-            "torch_threads": torch.get_num_threads(),
-            "loadavg_before": list(load_before),
-            "loadavg_after": list(load_after),
-        },
+        "machine": info,
         "repeats": repeats,
         "neighbours_target": NEIGHBOURS,
         "cases": cases,
-        "crossover": crossover,
+        "crossover": crossover_rows,
     }
 
 
-# What cKDTree took at N = 10,000 on the 2-core machine when issue 3 set the goals.
+# cKDTree's time at N = 10,000 on the 2-core reference machine that the goals below are set for.
 KDTREE_10K_REFERENCE_MS = 4.0
 
 
 def _speed_gauge(results: dict[str, Any]) -> list[str]:
-    """How fast the machine ran: cKDTree at N = 10,000 against the issue's figure for it."""
+    """How fast this machine ran: cKDTree at N = 10,000 against its time on the reference machine."""
     ten_k = [c for c in results["cases"] if c["B"] == 1 and c["N"] == 10_000]
     if not ten_k:
         return []
@@ -253,7 +237,7 @@ def _speed_gauge(results: dict[str, Any]) -> list[str]:
     return [
         "",
         f"Speed of the machine in this run: cKDTree took {measured:.2f} ms at N = 10,000 against about "
-        f"{KDTREE_10K_REFERENCE_MS:.0f} ms when issue 3 set its goals on this machine type, i.e. "
+        f"{KDTREE_10K_REFERENCE_MS:.0f} ms on the 2-core reference machine of the goals, i.e. "
         f"{measured / KDTREE_10K_REFERENCE_MS:.2f}x slower; the host is shared, and times in ms move with it "
         "(the ratios, timed interleaved, move much less).",
     ]
@@ -270,27 +254,23 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     return "—" if value is None else f"{value:,.{digits}f}"
 
 
-def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> str:
+def render_markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
+    """The page `files.markdown`: one row per case with its goal, CPU times where the machine was
+    busy, the figure and the crossover sweep."""
     m = results["machine"]
-    busy = max(m["loadavg_before"][0], m["loadavg_after"][0]) > 0.5 * (m["cpu_count"] or 1)
+    busy = machine.busy(m)
     # CPU time sums all threads, so it only stands in for wall-clock time on one thread.
     judge_cpu = busy and m["torch_threads"] == 1
     lines = [
-        "# `swarmgnn bench graphs`",
-        "",
-        f"    swarmgnn bench graphs --repeats {results['repeats']} --threads {m['torch_threads']}"
-        f"   # writes {json_name}, this page and {png_name}",
-        "",
-        f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']}, numpy {m['numpy']}, "
-        f"scipy {m['scipy']}, numba {m.get('numba', '?')}, {m['torch_threads']} torch thread(s) (the "
-        f"compiled cell list uses as many, from {PARALLEL_MIN_NODES:,} nodes; cKDTree's `query_pairs` has one). "
-        "Load average "
-        f"{m['loadavg_before'][0]:.2f} before and {m['loadavg_after'][0]:.2f} after the run"
+        *heading("graphs", command, files),
+        machine.describe(m, PACKAGES),
+        f"The compiled cell list uses as many threads as torch, from {PARALLEL_MIN_NODES:,} nodes; cKDTree's "
+        "`query_pairs` has one."
         + (
-            ": **other processes were running**, so absolute times are inflated; the ratios compare"
+            " **Other processes were running**, so absolute times are inflated; the ratios compare"
             " methods timed interleaved in the same process."
             if busy
-            else "."
+            else ""
         ),
         "",
         "Radius graph, r = 1, robots uniform in a square sized for about 6 neighbours each. "
@@ -358,8 +338,8 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         "ran, swarmgnn's edge_index is identical to it (same pairs, same order): "
         + ("yes." if all(c["identical_to_dense"] in (True, None) for c in results["cases"]) else "NO."),
         "",
-        "Notes: the goals are issue 3's (on the 2-core machine: for N >= 10,000 under 20 ms and "
-        "within 1.5x of cKDTree; for the batched small graphs within 1.1x of dense). swarmgnn's output "
+        "Notes: the goals hold on the 2-core reference machine: for N >= 10,000 under 20 ms and "
+        "within 1.5x of cKDTree; for the batched small graphs within 1.1x of dense. swarmgnn's output "
         "is sorted by (target, source) (each target's short list is ordered in place, no sort of all "
         "edges); the cKDTree reference's is not sorted. Peak memory of swarmgnn is mostly its output: "
         "the cell list's scratch arrays are kept between calls and reused. The batched cases run "
@@ -367,7 +347,7 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
         "and numpy's nonzero on the CPU.",
         *_speed_gauge(results),
         "",
-        f"![time vs N]({png_name})",
+        f"![time vs N]({files.png.name})" if files.png is not None else "",
         "",
         "## Where `auto` switches from dense to the cell list",
         "",
@@ -389,14 +369,13 @@ def render_markdown(results: dict[str, Any], json_name: str, png_name: str) -> s
     return "\n".join(lines)
 
 
-def plot(results: dict[str, Any], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def figure(results: dict[str, Any]) -> Figure:
+    """Build time against N for one environment, each method, with the 20 ms goal line."""
+    from matplotlib.figure import Figure
 
     single = [c for c in results["cases"] if c["B"] == 1]
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    fig = Figure(figsize=(6, 4.2), dpi=120)
+    ax = fig.subplots()
     styles = (("swarmgnn", "swarmgnn (auto)", "o"), ("kdtree", "cKDTree", "s"), ("dense", "dense", "^"))
     for name, label, marker in styles:
         pts = [(c["N"], c["time_ms"][name]) for c in single if name in c["time_ms"]]
@@ -412,15 +391,12 @@ def plot(results: dict[str, Any], path: Path) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def write_results(results: dict[str, Any], out: Path) -> list[Path]:
-    """Writes the JSON, the markdown table generated from it and the plot next to each other."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    md, png = out.with_suffix(".md"), out.with_suffix(".png")
-    out.write_text(json.dumps(results, indent=2))
-    md.write_text(render_markdown(results, out.name, png.name))
-    plot(results, png)
-    return [out, md, png]
+def write(results: dict[str, Any], out: Path, command: str | None = None) -> list[Path]:
+    """Write the JSON `out`, the Markdown page generated from it and the figure beside each other.
+
+    The page shows `command`, by default `swarmgnn bench graphs --out OUT`.
+    """
+    return write_results(results, out, render_markdown, command or f"swarmgnn bench graphs --out {out}", figure=figure)

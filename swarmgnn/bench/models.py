@@ -9,24 +9,25 @@ Every forward pass runs under `torch.no_grad()`; a latency is the median over re
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import platform
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
-import torch_geometric
 from torch import nn
 from torch_geometric.nn import GATConv
 
+from swarmgnn.bench import machine, settings
+from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.graphs.neighbours import build_graph
 from swarmgnn.models import build_backbone
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 NODE_DIM = 8
 EDGE_DIM = 3
@@ -36,6 +37,8 @@ MODELS: dict[str, tuple[str, Callable[[int], dict[str, Any]]]] = {
     "TransformerConv": ("gnn", lambda k: {"conv": "transformer", "hidden": [32] * k}),
     "GN-MLP": ("graphnet", lambda k: {"core": "mlp", "steps": k, "latent": 16, "out_dim": 32}),
 }
+PACKAGES = ("torch_geometric",)
+FULL = settings.FULL["models"]
 
 
 def radius_graph(n: int, seed: int = 0) -> GraphBatch:
@@ -79,7 +82,7 @@ class BareGAT(nn.Module):
         return x
 
 
-def _latency(sizes: list[int], depths: list[int], seconds: float) -> list[dict[str, Any]]:
+def _latency(sizes: Sequence[int], depths: Sequence[int], seconds: float) -> list[dict[str, Any]]:
     rows = []
     for n in sizes:
         graph = radius_graph(n)
@@ -103,7 +106,7 @@ def _latency(sizes: list[int], depths: list[int], seconds: float) -> list[dict[s
     return rows
 
 
-def _overhead(sizes: list[int], seconds: float, rounds: int = 5) -> list[dict[str, Any]]:
+def _overhead(sizes: Sequence[int], seconds: float, rounds: int = 5) -> list[dict[str, Any]]:
     """The 3-layer hidden-32 `gnn` GAT backbone against `BareGAT` on the same graph, timed in
     alternating rounds so that a change in machine load hits both sides alike."""
     rows = []
@@ -138,33 +141,25 @@ def _overhead(sizes: list[int], seconds: float, rounds: int = 5) -> list[dict[st
     return rows
 
 
-def machine(threads: int) -> dict[str, Any]:
-    return {
-        "cpu_count": os.cpu_count(),
-        "processor": platform.processor() or platform.machine(),
-        "platform": platform.platform(),
-        "torch": str(torch.__version__),
-        "torch_geometric": str(torch_geometric.__version__),
-        "threads": threads,
-        "load_average": [round(v, 2) for v in os.getloadavg()],
-    }
-
-
 def run_bench(
-    sizes: list[int], depths: list[int], overhead_sizes: list[int], seconds: float, threads: int = 1
+    sizes: Sequence[int] = FULL["sizes"],
+    depths: Sequence[int] = FULL["depths"],
+    overhead_sizes: Sequence[int] = FULL["overhead_sizes"],
+    seconds: float = FULL["seconds"],
+    threads: int = 1,
 ) -> dict[str, Any]:
     """All measurements; `seconds` is the time budget of one latency measurement."""
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        before = machine(threads)
+        info = machine.machine_info(PACKAGES)
         latency = _latency(sizes, depths, seconds)
         overhead = _overhead(overhead_sizes, seconds)
-        after = machine(threads)
+        machine.finish(info)
     finally:
         torch.set_num_threads(previous)
     return {
-        "machine": {**before, "load_average_after": after["load_average"]},
+        "machine": info,
         "graph": {"kind": "radius 1, uniform square", "neighbours": NEIGHBOURS, "node_dim": NODE_DIM, "edge_dim": 3},
         "models": {name: {"backbone": b, "options(K=3)": opts(3)} for name, (b, opts) in MODELS.items()},
         "latency": latency,
@@ -172,32 +167,24 @@ def run_bench(
     }
 
 
-def write_results(results: dict[str, Any], out: Path) -> list[Path]:
-    """`out` (JSON), the markdown table and the plot next to it (same stem)."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2) + "\n")
-    md = out.with_suffix(".md")
-    md.write_text(markdown(results))
-    png = out.with_suffix(".png")
-    plot(results, png)
-    return [out, md, png]
+def write(results: dict[str, Any], out: Path, command: str | None = None) -> list[Path]:
+    """Write `out` (JSON), the Markdown tables and the figure beside it (same stem).
+
+    The page shows `command`, by default `swarmgnn bench models --out OUT`.
+    """
+    return write_results(results, out, markdown, command or f"swarmgnn bench models --out {out}", figure=figure)
 
 
-def markdown(results: dict[str, Any]) -> str:
+def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
+    """The page `files.markdown`: latency per model, K and N; the overhead table; the figure."""
     m = results["machine"]
     sizes = sorted({r["N"] for r in results["latency"]})
     lines = [
-        "# `swarmgnn bench models`",
-        "",
-        "    swarmgnn bench models        # writes docs/results/bench_models.{json,md,png}",
-        "",
-        f"Machine: {m['cpu_count']} CPU cores ({m['processor']}), torch {m['torch']}, torch-geometric "
-        f"{m['torch_geometric']}, {m['threads']} torch thread(s); load average (1, 5, 15 min) "
-        f"{m['load_average']} before, {m['load_average_after']} after (other processes shared the machine "
-        "when the load average is above 0).",
+        *heading("models", command, files),
+        machine.describe(m, PACKAGES),
         "",
     ]
-    if m["load_average"][0] > 0.5 * (m["cpu_count"] or 1):
+    if machine.busy(m):
         lines += [
             "**The machine was busy** while this ran: absolute times are inflated and noisy; the overhead "
             "ratios come from alternating rounds, so both sides saw the same load.",
@@ -239,16 +226,17 @@ def markdown(results: dict[str, Any]) -> str:
             f"| {r['N']:,} | {'on' if r['edge_features'] else 'off'} | {r['bare_ms']:.3f} | "
             f"{r['swarmgnn_ms']:.3f} | **{r['ratio']:.3f}x** | {'met' if r['met'] else 'not met'} |"
         )
+    if files.png is not None:
+        lines += ["", f"![latency vs N and K]({files.png.name})"]
     return "\n".join(lines) + "\n"
 
 
-def plot(results: dict[str, Any], path: Path) -> None:
-    import matplotlib
+def figure(results: dict[str, Any]) -> Figure:
+    """Latency against N at K = 3 (or the deepest K run) and against K at the largest N."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig = Figure(figsize=(11, 4.2), dpi=110)
+    axes = fig.subplots(1, 2)
     depths = sorted({r["K"] for r in results["latency"]})
     sizes = sorted({r["N"] for r in results["latency"]})
     k_show = 3 if 3 in depths else depths[-1]
@@ -265,7 +253,8 @@ def plot(results: dict[str, Any], path: Path) -> None:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     m = results["machine"]
-    fig.suptitle(f"radius graph, ~6 neighbours; {m['cpu_count']} cores, {m['threads']} thread(s), torch {m['torch']}")
+    fig.suptitle(
+        f"radius graph, ~6 neighbours; {m['cpu_count']} cores, {m['torch_threads']} thread(s), torch {m['torch']}"
+    )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig

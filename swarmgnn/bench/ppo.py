@@ -10,14 +10,15 @@ env itself takes). Updates are one epoch over such a rollout in minibatches of
 
 from __future__ import annotations
 
-import os
-import platform
+from pathlib import Path
 from typing import Any
 
 import torch
 
 from swarmgnn.algos.ppo import PPO, PPOConfig
 from swarmgnn.algos.rollout import collect
+from swarmgnn.bench import machine, settings
+from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.models.actor_critic import build_actor_critic
@@ -30,9 +31,11 @@ MODEL = {
     "head": {"hidden": [32]},
     "value_hidden": [32],
 }
+FULL = settings.FULL["ppo"]
 
 
 def bench_size(num_envs: int, rollout_steps: int, minibatch_size: int, seconds: float) -> dict[str, float]:
+    """Collection, env-only and update env-steps/s at B = `num_envs`."""
     torch.manual_seed(0)
     env = make_task("go_to_position", num_envs=num_envs, n_agents=N_AGENTS, seed=0, shared_reward=False)
     b = env.graph_builder
@@ -70,27 +73,22 @@ def bench_size(num_envs: int, rollout_steps: int, minibatch_size: int, seconds: 
 
 
 def run_bench(
-    sizes: tuple[int, ...] = (64, 256, 1024), rollout_steps: int = 16, minibatch_size: int = 800, seconds: float = 5.0
+    sizes: tuple[int, ...] = FULL["sizes"],
+    rollout_steps: int = 16,
+    minibatch_size: int = 800,
+    seconds: float = FULL["seconds"],
 ) -> dict[str, Any]:
     """Collection and update speed at each B; machine and load average recorded before and after."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    load_before = os.getloadavg()
     try:
+        info = machine.machine_info()
         rows = [bench_size(b, rollout_steps, minibatch_size, seconds) for b in sizes]
+        machine.finish(info)
     finally:
         torch.set_num_threads(threads)
     return {
-        "machine": {
-            "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "torch": torch.__version__,
-            "torch_threads": 1,
-            "load_average_before": list(load_before),
-            "load_average_after": list(os.getloadavg()),
-        },
+        "machine": info,
         "task": "go_to_position",
         "n_agents": N_AGENTS,
         "model": MODEL,
@@ -98,15 +96,20 @@ def run_bench(
     }
 
 
-def markdown(results: dict[str, Any]) -> str:
-    m = results["machine"]
+def write(results: dict[str, Any], out: Path, command: str | None = None) -> list[Path]:
+    """Write `out` (JSON) and the Markdown tables beside it.
+
+    The page shows `command`, by default `swarmgnn bench ppo --out OUT`.
+    """
+    return write_results(results, out, markdown, command or f"swarmgnn bench ppo --out {out}")
+
+
+def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
+    """The page `files.markdown`: the machine and one table row per B."""
     lines = [
-        "# `swarmgnn bench ppo`",
-        "",
+        *heading("ppo", command, files),
         f"T1 (go to position), {results['n_agents']} robots, GAT actor + GAT critic (2 x 32), 1 torch thread.",
-        f"Machine: {m['processor']}, {m['cpus']} CPUs, {m['platform']}, torch {m['torch']}.",
-        f"Load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in m['load_average_before'])}; "
-        f"after: {', '.join(f'{x:.2f}' for x in m['load_average_after'])} — other processes shared the CPU.",
+        machine.describe(results["machine"]),
         "",
         "Env-steps per second (one env-step = one step of one environment = N robot samples). Collection:",
         "`collect` over `rollout_steps` batched steps (env + graph + actor + critic). Env only: the same",
@@ -123,5 +126,5 @@ def markdown(results: dict[str, Any]) -> str:
             f"| {r['collect_vs_env_only']:.2f} | {r['update_env_steps_per_s']:.0f} "
             f"| {r['update_robot_samples_per_s']:.0f} | {r['iteration_env_steps_per_s']:.0f} |"
         )
-    lines += ["", "Regenerate: `swarmgnn bench ppo` (writes docs/results/bench_ppo.json and .md).", ""]
+    lines.append("")
     return "\n".join(lines)
