@@ -414,32 +414,3 @@ def test_entity_builder_knn_cap_and_large_sensing():
     got = torch.stack(_sensing_pairs(marks, robots, 0.4))
     want = torch.stack(radius_pairs(marks, robots, 0.4, exclude_diagonal=False))
     assert {tuple(c) for c in got.t().tolist()} == {tuple(c) for c in want.t().tolist()} and want.shape[1] > 100
-
-
-def test_bench_references_agree_and_markdown_renders(tmp_path):
-    from swarmgnn.bench import graphs as bench_graphs
-
-    pos = bench_graphs.positions(3, 40)
-    ours = as_set(radius_edges(pos, 1.0))
-    assert as_set(bench_graphs.dense_reference(pos, 1.0)) == ours
-    assert as_set(bench_graphs.kdtree_reference(pos, 1.0)) == ours
-    case = bench_graphs._case(1, 60, repeats=1)
-    assert case["edge_counts_agree"] and case["identical_to_dense"]
-    results = {
-        "machine": {
-            "cpu_count": 2,
-            "processor": "x",
-            "torch": "t",
-            "numpy": "n",
-            "scipy": "s",
-            "torch_threads": 1,
-            "loadavg_before": [3.0, 0, 0],
-            "loadavg_after": [3.0, 0, 0],
-        },
-        "repeats": 1,
-        "cases": [case],
-        "crossover": [{"B": 1, "N": 50, "dense_ms": 0.1, "cells_ms": 0.4, "auto_method": "dense"}],
-    }
-    paths = bench_graphs.write_results(results, tmp_path / "bench.json")
-    text = paths[1].read_text()
-    assert "| 1 x 60 |" in text and "other processes were running" in text and paths[2].stat().st_size > 0

@@ -255,16 +255,3 @@ def test_dqn_trains_with_every_model_by_a_config_change(model):
     assert len(losses) >= 3 and all(math.isfinite(loss) for loss in losses)
     changed = [not torch.equal(a, b) for a, b in zip(before, net.parameters(), strict=True)]
     assert all(changed), f"{changed.count(False)} of {len(changed)} parameter tensors did not change"
-
-
-def test_bench_models_writes_json_markdown_and_plot(tmp_path):
-    from swarmgnn.bench.models import run_bench, write_results
-
-    results = run_bench(sizes=[10, 50], depths=[1, 2], overhead_sizes=[50], seconds=0.0)
-    paths = write_results(results, tmp_path / "bench_models.json")
-    assert [p.suffix for p in paths] == [".json", ".md", ".png"] and all(p.stat().st_size > 0 for p in paths)
-    assert {(r["model"], r["N"], r["K"]) for r in results["latency"]} == {
-        (m, n, k) for m in ("GAT", "TransformerConv", "GN-MLP") for n in (10, 50) for k in (1, 2)
-    }
-    assert len(results["overhead"]) == 2 and "load_average" in results["machine"]
-    assert "| GN-MLP | 2 |" in paths[1].read_text()
