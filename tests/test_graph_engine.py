@@ -22,12 +22,17 @@ from swarmgnn.graphs import (
     knn_edges,
     mask_edges,
     mask_graph_edges,
-    neighbours,
     radius_edges,
     radius_edges_with_stats,
 )
 from swarmgnn.graphs.entity import _sensing_pairs
+from swarmgnn.graphs.knn import knn_cells
+from swarmgnn.graphs.nearest import nearest_per_target
 from swarmgnn.graphs.pairs import radius_pairs
+from swarmgnn.graphs.radius import RADIUS_METHODS
+from swarmgnn.graphs.radius_cells import torch_cell_pairs
+from swarmgnn.graphs.radius_compiled import compiled_pairs
+from swarmgnn.graphs.radius_dense import dense_pairs
 
 
 def _sq(pos, e, i, j):
@@ -69,17 +74,25 @@ def assert_sorted(edge_index):
 
 def vectorized_cells(pos, radius, **kwargs):
     """The cell list without the compiled kernel (the code other devices run)."""
-    neighbours.COMPILED_ON_CPU = False
-    try:
-        return radius_edges(pos, radius, method="cells", **kwargs)
-    finally:
-        neighbours.COMPILED_ON_CPU = True
+    return radius_edges(pos, radius, method="cells_torch", **kwargs)
+
+
+def torch_only_radius(pos, radius, *, loop=False, max_neighbours=None, dense=False):
+    """Radius edges with neither the compiled kernel nor numpy: all torch, as on other devices."""
+    backend = dense_pairs if dense else torch_cell_pairs
+    edge_index, d2 = backend(pos, radius, loop=loop, want_d2=max_neighbours is not None, use_numpy=False)
+    if max_neighbours is not None:
+        v = pos.shape[0] * pos.shape[1]
+        keep = nearest_per_target(edge_index[1], edge_index[0], d2, max_neighbours, v, use_numpy=False)
+        edge_index = edge_index[:, keep]
+    return edge_index
 
 
 def check_radius(pos, radius, loop=False):
     expected = brute_radius(pos, radius, loop)
-    results = [radius_edges(pos, radius, loop=loop, method=m) for m in ("dense", "cells", "auto")]
-    results.append(vectorized_cells(pos, radius, loop=loop))
+    results = [radius_edges(pos, radius, loop=loop, method=m) for m in RADIUS_METHODS]
+    results.append(torch_only_radius(pos, radius, loop=loop))
+    results.append(torch_only_radius(pos, radius, loop=loop, dense=True))
     for edge_index in results:
         assert edge_index.dtype == torch.long and edge_index.shape[0] == 2
         assert as_set(edge_index) == expected
@@ -130,30 +143,47 @@ def test_radius_adversarial_layouts():
     assert check_radius(huge.double(), 1.0) == {(1, 2), (2, 1)}
 
 
-def test_torch_only_paths_give_the_same_edges(monkeypatch):
+def test_torch_only_paths_give_the_same_edges():
     """The compiled cell list and numpy shortcuts on the CPU and the pure-torch code (used on
     other devices) agree."""
     g = torch.Generator().manual_seed(7)
     pos = torch.rand(3, 80, 2, generator=g) * 4.0
     pos[1, :20] = 0.5  # duplicates
     pos3 = torch.rand(2, 50, 3, generator=g)
-    cases = [
-        lambda: radius_edges(pos, 0.5, method="cells"),
-        lambda: radius_edges(pos, 0.5, method="dense", loop=True),
-        lambda: radius_edges_with_stats(pos, 0.5, max_neighbours=2, method="cells")[0],
-        lambda: radius_edges(pos3, 0.3, method="cells"),
-        lambda: knn_edges(pos, 3, method="cells"),
-        lambda: knn_edges(pos3, 4, method="dense"),
+    cases = [  # (compiled or numpy-accelerated, pure torch)
+        (radius_edges(pos, 0.5, method="cells_compiled"), torch_only_radius(pos, 0.5)),
+        (radius_edges(pos, 0.5, method="cells_torch"), torch_only_radius(pos, 0.5)),
+        (radius_edges(pos, 0.5, method="dense", loop=True), torch_only_radius(pos, 0.5, loop=True, dense=True)),
+        (
+            radius_edges_with_stats(pos, 0.5, max_neighbours=2, method="cells")[0],
+            torch_only_radius(pos, 0.5, max_neighbours=2),
+        ),
+        (radius_edges(pos3, 0.3, method="cells"), torch_only_radius(pos3, 0.3)),
+        (knn_edges(pos, 3, method="cells"), knn_cells(pos, 3, loop=False, use_numpy=False)),
+        (knn_edges(pos3, 4, method="dense"), knn_cells(pos3, 4, loop=False, use_numpy=False)),
     ]
-    with_numpy = [f() for f in cases]
-    monkeypatch.setattr(neighbours, "NUMPY_ON_CPU", False)
-    monkeypatch.setattr(neighbours, "COMPILED_ON_CPU", False)
-    for f, expected in zip(cases, with_numpy, strict=True):
-        assert torch.equal(f(), expected)
-    assert as_set(with_numpy[0]) == brute_radius(pos, 0.5)
+    for fast, plain in cases:
+        assert torch.equal(fast, plain)
+    assert as_set(cases[0][0]) == brute_radius(pos, 0.5)
     # float64 positions take the two-sort path of the max_neighbours cap.
     capped64 = radius_edges_with_stats(pos.double(), 0.5, max_neighbours=2, method="cells")[0]
-    assert torch.equal(capped64, with_numpy[2])
+    assert torch.equal(capped64, cases[3][0])
+    assert torch.equal(torch_only_radius(pos.double(), 0.5, max_neighbours=2), cases[3][0])
+
+
+def test_cells_falls_back_to_torch_where_the_compiled_list_cannot_run():
+    """The "cells" method takes any dtype and D (vectorized where numba cannot), "cells_compiled"
+    says why it cannot run, and kNN has no such method."""
+    g = torch.Generator().manual_seed(8)
+    for pos in (torch.rand(2, 40, 4, generator=g), (torch.rand(2, 40, 2, generator=g) * 3).to(torch.bfloat16)):
+        dense = radius_edges(pos, 0.6, method="dense")
+        assert dense.shape[1] > 0
+        assert torch.equal(radius_edges(pos, 0.6, method="cells"), dense)
+        assert torch.equal(radius_edges(pos, 0.6, method="cells_torch"), dense)
+        with pytest.raises(ConfigError, match="cells_compiled"):
+            radius_edges(pos, 0.6, method="cells_compiled")
+    with pytest.raises(ConfigError, match="method"):
+        knn_edges(torch.rand(1, 5, 2), 2, method="cells_torch")
 
 
 def test_radius_large_random_cells_equal_dense():
@@ -164,7 +194,7 @@ def test_radius_large_random_cells_equal_dense():
 
 
 @pytest.mark.parametrize("dim,loop,far", [(2, False, False), (3, True, False), (1, False, False), (2, True, True)])
-def test_compiled_cell_list_on_threads_equals_dense(monkeypatch, dim, loop, far):
+def test_compiled_cell_list_on_threads_equals_dense(dim, loop, far):
     """The compiled search split over threads (blocks of cell order run in parallel) gives the
     one-thread result, which is dense's; clustered robots make the blocks unequal, and a far
     cluster makes occupancy sparse (cells found by binary search)."""
@@ -175,12 +205,12 @@ def test_compiled_cell_list_on_threads_equals_dense(monkeypatch, dim, loop, far)
         pos[1, :700] += 1e4
     pos = pos.double() if dim == 3 else pos
     dense = radius_edges(pos, 0.4, method="dense", loop=loop)
-    monkeypatch.setattr(neighbours, "PARALLEL_MIN_NODES", 1)
     threads = torch.get_num_threads()
     try:
         for n_threads in (1, 2):
             torch.set_num_threads(n_threads)
-            assert torch.equal(radius_edges(pos, 0.4, method="cells", loop=loop), dense)
+            parallel, _ = compiled_pairs(pos, 0.4, loop=loop, want_d2=False, parallel_min_nodes=1)
+            assert torch.equal(parallel, dense)
     finally:
         torch.set_num_threads(threads)
     assert dense.shape[1] > 2 * 3000

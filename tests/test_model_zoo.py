@@ -10,7 +10,7 @@ from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.experiment.build import build_learner, build_policy_net, build_task
 from swarmgnn.experiment.config import load_config
-from swarmgnn.graphs.neighbours import build_graph
+from swarmgnn.graphs import build_graph
 from swarmgnn.models import BACKBONES, MODELS, build_backbone, build_model
 
 CONVS = ["gcn", "graphconv", "gat", "gatv2", "transformer"]

@@ -25,8 +25,8 @@ from swarmgnn.bench import machine, settings
 from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.timing import timed_calls
+from swarmgnn.graphs import radius_edges
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step
-from swarmgnn.graphs.neighbours import radius_edges
 from swarmgnn.models.actor_critic import build_actor_critic
 
 LEVELS = 3

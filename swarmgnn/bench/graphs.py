@@ -32,8 +32,9 @@ from torch import Tensor
 
 from swarmgnn.bench import machine, settings
 from swarmgnn.bench.results import ResultFiles, heading, write_results
-from swarmgnn.graphs import cell_kernel
-from swarmgnn.graphs.neighbours import PARALLEL_MIN_NODES, radius_edges, use_dense
+from swarmgnn.graphs.radius import radius_edges, use_dense
+from swarmgnn.graphs.radius_compiled import PARALLEL_MIN_NODES
+from swarmgnn.graphs.scratch import workspace
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -138,7 +139,7 @@ def _time_interleaved(fns: dict[str, Callable[[], Any]], repeats: int) -> tuple[
 
 
 def _case(b: int, n: int, repeats: int) -> dict[str, Any]:
-    scratch = cell_kernel.workspace()
+    scratch = workspace()
     scratch.clear()  # so that what it holds afterwards is this case's
     pos = positions(b, n)
     fns: dict[str, Callable[[], Any]] = {

@@ -23,7 +23,7 @@ from torch_geometric.nn import GATConv
 from swarmgnn.bench import machine, settings
 from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.graphs.neighbours import build_graph
+from swarmgnn.graphs import build_graph
 from swarmgnn.models import build_backbone
 
 if TYPE_CHECKING:

@@ -1,9 +1,9 @@
 """The cell-list radius search compiled for the CPU (numba): the kernels behind
-`neighbours.radius_edges` for CPU tensors.
+`radius_edges` for CPU tensors (`radius_compiled` runs them).
 
-Why compiled: the vectorized cell list (still used on other devices) expands every candidate
-into temporaries and sorts all edges at the end; on the CPU that is ~10 passes over ~600,000
-candidates at N = 100,000. Here each unordered pair of candidates is tested once, in cell order
+Why compiled: the vectorized cell list (`radius_cells`, used on other devices) expands every
+candidate into temporaries and sorts all edges at the end; on the CPU that is ~10 passes over
+~600,000 candidates at N = 100,000. Here each unordered pair of candidates is tested once, in cell order
 (so a target's candidates are in cache), and the edges are never sorted as a whole: the close
 pairs are grouped by node with a counting sort, and each node's short list is ordered in place.
 
@@ -16,14 +16,14 @@ occupancy is sparse); only the ranges after the target are searched, which visit
 once. The test is `sum((p_j - p_i)^2) <= r^2` in the dtype of the positions, one rounded
 operation at a time (no fused multiply-add), the formula of the torch paths.
 
-Steps (`neighbours._compiled_cell_edges` runs them, compiled by `kernels(D, parallel)`):
+Steps (`radius_compiled` runs them, compiled by `kernels(D, parallel)`):
 `cell_bounds` -> `cell_keys` -> `sort_into_cells` -> `candidate_counts` -> `close_pairs` ->
 `neighbour_lists` -> `sorted_edges`; in the parallel build all but the counting sorts run in
 parallel blocks of nodes or pairs.
 
-Scratch arrays come from a `Workspace` that is kept and reused (one per Python thread): fresh
-memory costs a page fault per 4 KiB on first touch, which on this project's VMs was about a third
-of the search at N = 100,000 (measured: ~4,000 faults, ~5 ms per call).
+The steps fill arrays they are given (scratch from `scratch.Workspace`, the result from
+`scratch.output_array`); beyond those they allocate only small per-environment and per-block
+tables (and, where occupancy is sparse, the argsort of the cell keys).
 
 Shapes: V = B N nodes, ids `b * N + i`; D dimensions; E edges.
 """
@@ -32,8 +32,6 @@ from __future__ import annotations
 
 import functools
 import math
-import mmap
-import threading
 import types
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -43,58 +41,6 @@ import numpy as np
 
 _JIT = {"cache": True, "nogil": True, "boundscheck": False}
 MAX_DIMS = 3
-
-
-class Workspace:
-    """Scratch arrays reused from call to call, each grown to the largest size asked for."""
-
-    def __init__(self) -> None:
-        self._arrays: dict[str, np.ndarray] = {}
-
-    def take(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
-        """An uninitialized `[*shape]` array of `dtype`, the same memory as the last call's `name`
-        where it is large enough."""
-        size = math.prod(shape)
-        buf = self._arrays.get(name)
-        if buf is None or buf.size < size or buf.dtype != dtype:
-            grown = size if buf is None or buf.dtype != dtype else max(size, buf.size * 5 // 4)
-            buf = self._arrays[name] = np.empty(grown, dtype)
-        return buf[:size].reshape(shape)
-
-    def nbytes(self) -> int:
-        """Bytes held (about 160 per node for 2D radius graphs of ~6 neighbours)."""
-        return sum(a.nbytes for a in self._arrays.values())
-
-    def clear(self) -> None:
-        """Releases the arrays (they are allocated again on the next call)."""
-        self._arrays.clear()
-
-
-_local = threading.local()
-_HUGE_PAGE = 2 * 1024 * 1024
-
-
-def output_array(shape: tuple[int, ...], dtype: type) -> np.ndarray:
-    """An uninitialized array for a result handed to the caller (so not reusable scratch).
-    From 4 MiB on it is its own mapping advised for 2 MiB pages: fresh 4 KiB pages each cost a
-    fault on first touch, and after other large allocations were freed (memory given back to
-    the system) the 9.6 MB edge_index of N = 100,000 took ~2,300 faults, ~4.5 ms here; with
-    2 MiB pages it takes 5. The mapping is released with the array."""
-    nbytes = math.prod(shape) * np.dtype(dtype).itemsize
-    if nbytes < 2 * _HUGE_PAGE or not hasattr(mmap, "MADV_HUGEPAGE"):
-        return np.empty(shape, dtype)
-    size = -(-nbytes // _HUGE_PAGE) * _HUGE_PAGE
-    # Private: shared anonymous memory is shmem, whose huge pages are configured apart.
-    mapping = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-    mapping.madvise(mmap.MADV_HUGEPAGE)
-    return np.frombuffer(mapping, dtype, count=math.prod(shape)).reshape(shape)
-
-
-def workspace() -> Workspace:
-    """This Python thread's workspace (threads do not share scratch memory)."""
-    if not hasattr(_local, "workspace"):
-        _local.workspace = Workspace()
-    return _local.workspace
 
 
 @numba.njit(inline="always", **_JIT)

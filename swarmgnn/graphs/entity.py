@@ -11,11 +11,11 @@ from torch import Tensor
 from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.graphs.neighbours import edge_features, knn_edges, radius_edges_with_stats, use_dense, warn_dropped
+from swarmgnn.graphs.build import TOPOLOGIES
+from swarmgnn.graphs.features import EDGE_DIM, edge_features
+from swarmgnn.graphs.knn import knn_edges
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
-
-TOPOLOGIES = ("full", "radius", "knn")
-EDGE_DIM = 3  # relative position (source - target) and distance
+from swarmgnn.graphs.radius import radius_edges_with_stats, use_dense, warn_dropped
 
 
 @dataclass
@@ -32,7 +32,7 @@ class EntityGraphBuilder:
     (all, or within `landmark_range`). Edge features: source position minus target position,
     and distance.
 
-    Radius edges come from `neighbours.radius_edges` (dense for small teams, the cell list for
+    Radius edges come from `radius.radius_edges` (dense for small teams, the cell list for
     large ones). Ranged landmark -> robot edges are dense (B x N x L distances) while B N L is
     small, as in the swarm tasks; beyond that they come from one cell list over robots and
     landmarks together, keeping only the landmark -> robot pairs, so the cost grows with

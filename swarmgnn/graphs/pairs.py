@@ -7,7 +7,7 @@ from functools import lru_cache
 import torch
 from torch import Tensor
 
-from swarmgnn.graphs.neighbours import add_square
+from swarmgnn.graphs.distance import add_square
 
 
 @lru_cache(maxsize=64)
@@ -41,8 +41,8 @@ def radius_pairs(
     """(source, target) pairs closer than `radius` (inclusive), per environment.
 
     Batched dense distances: O(B * N_src * N_dst), right for the small teams of the swarm
-    tasks (`neighbours.radius_edges` has the cell list for large ones). A pair is close when
-    `sum((p_src - p_dst)^2) <= radius^2`, the same test as `neighbours.radius_edges`.
+    tasks (`radius.radius_edges` has the cell list for large ones). A pair is close when
+    `sum((p_src - p_dst)^2) <= radius^2`, the same test as `radius.radius_edges`.
 
     Args:
         src_pos: `[B, N_src, D]`; dst_pos: `[B, N_dst, D]`.

@@ -12,8 +12,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from swarmgnn.graphs import knn_edges
 from swarmgnn.graphs.delayed import incoming_mean
-from swarmgnn.graphs.neighbours import knn_edges
 
 OBS_DIM = 6
 MIN_DIST_SQ = 1e-4  # distances below 0.01 are treated as 0.01 in the 1/d^2, 1/d^4 terms

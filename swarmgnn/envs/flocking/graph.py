@@ -8,9 +8,8 @@ from torch import Tensor
 
 from swarmgnn.core.env import Observation
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.graphs.neighbours import build_graph, radius_edges
-
-EDGE_DIM = 3  # source position minus target position, distance
+from swarmgnn.graphs import build_graph, radius_edges
+from swarmgnn.graphs.features import EDGE_DIM
 
 
 def comm_edges(pos: Tensor, radius: float) -> Tensor:
