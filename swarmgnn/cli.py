@@ -220,29 +220,59 @@ app.add_typer(bench_app, name="bench")
 
 
 @app.command("list")
-def list_cmd() -> None:
-    """Registered tasks, models, learners and experts."""
+def list_cmd(
+    name: Annotated[str | None, typer.Argument(help="a task, model, backbone or learner: print its settings")] = None,
+) -> None:
+    """Registered tasks, models, backbones, learners and experts; with NAME, that component's settings."""
+    from rich.markup import escape
+
     from swarmgnn.algos import LEARNERS
-    from swarmgnn.envs import TASKS
+    from swarmgnn.core.config import describe_fields
+    from swarmgnn.envs import TASKS, TaskSpec
     from swarmgnn.experts import EXPERTS
     from swarmgnn.models import BACKBONES, MODELS
-    from swarmgnn.models.actor_critic import ACTOR_CRITIC
 
-    policy_models = [
-        *MODELS.describe(),
-        (ACTOR_CRITIC, "backbone + action head + critic (IPPO/MAPPO); the model of ppo, bc and dagger"),
-    ]
     sections = (
-        ("tasks", TASKS.describe()),
-        ("models (model.name)", policy_models),
-        ("backbones (model.options.backbone / actor.backbone)", BACKBONES.describe()),
-        ("learners", LEARNERS.describe()),
-        ("experts", EXPERTS.describe()),
+        ("tasks (task.name; settings under task.options)", TASKS),
+        ("models (model.name; settings under model.options)", MODELS),
+        ("backbones (a backbone spec's backbone: gnn_q's options, actor_critic's actor and critic)", BACKBONES),
+        ("learners (learner.name; settings under learner.options)", LEARNERS),
+        ("experts (learner.options.expert, eval --policy)", EXPERTS),
     )
-    for title, entries in sections:
-        console.print(f"[bold]{title}[/bold]")
-        for name, description in entries:
-            console.print(f"  {name:<20} {description}")
+    if name is None:
+        for title, registry in sections:
+            console.print(f"[bold]{title}[/bold]")
+            for entry, description in registry.describe():
+                console.print(f"  {entry:<20} {description}")
+        return
+    configured = [(title, registry) for title, registry in sections if registry is not EXPERTS and name in registry]
+    if not configured:
+        if name in EXPERTS:
+            console.print(f"{name} (expert): {dict(EXPERTS.describe())[name]}; it has no settings")
+            return
+        known = sorted({n for _, registry in sections for n in registry.names()})
+        _fail(ConfigError("list", f"unknown component {name!r}; allowed: {', '.join(known)}"))
+    for title, registry in configured:
+        config_class = registry.get(name)
+        kind = title.split(" ")[0].rstrip("s")
+        table = Table(title=f"{name} ({kind}): {config_class.description}", title_justify="left")
+        for column in ("setting", "type", "default", "what it is [allowed]"):
+            table.add_column(column, overflow="fold")
+        for row in describe_fields(config_class):
+            table.add_row(*(escape(cell) for cell in row))
+        if config_class.presets:
+            table.caption = "presets (preset: NAME): " + ", ".join(sorted(config_class.presets))
+        console.print(table)
+        if registry is TASKS:
+            common = Table(title="settings every task shares (task.KEY)", title_justify="left")
+            for column in ("setting", "type", "default", "what it is [allowed]"):
+                common.add_column(column, overflow="fold")
+            defaults = config_class.spec_defaults
+            for setting_name, kind_text, default, help_text in describe_fields(TaskSpec):
+                if setting_name not in ("name", "options"):
+                    row = (setting_name, kind_text, str(defaults.get(setting_name, default)), help_text)
+                    common.add_row(*(escape(cell) for cell in row))
+            console.print(common)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -7,24 +7,12 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
+from tiny_runs import TINY_DQN
 from typer.testing import CliRunner
 
 from swarmgnn.cli import app
 
-TINY = {
-    "name": "tiny",
-    "seed": 0,
-    "task": {
-        "name": "obstacle_avoidance",
-        "n_agents": 2,
-        "num_envs": 8,
-        "max_steps": 10,
-        "options": {"shared_reward": False},
-    },
-    "model": {"name": "gat_q", "options": {"hidden": [8, 8], "head": [8]}},
-    "learner": {"name": "dqn", "options": {"learning_starts": 16, "batch_size": 16, "buffer_size": 500}},
-    "train": {"total_transitions": 320, "log_every": 80, "checkpoint_every": 160},
-}
+TINY = TINY_DQN
 
 
 def invoke(*args):
@@ -130,8 +118,8 @@ def test_list_names_every_registry():
         ("task.name=swim", ["task.name", "go_to_position"]),
         ("model.name=cnn", ["model.name", "gat_q"]),
         ("learner.name=sac", ["learner.name", "dqn"]),
-        ("task.n_agents=0", ["task.n_agents", ">= 1"]),
-        ("task.num_envs=0", ["task.num_envs", ">= 1"]),
+        ("task.n_agents=0", ["task.n_agents", "in [1, "]),
+        ("task.num_envs=0", ["task.num_envs", "in [1, "]),
         ("task.n_agents=five", ["task.n_agents", "integer"]),
         ("learner.options.lr=fast", ["learner.options.lr", "number"]),
         ("learner.options.batchsize=3", ["learner.options.batchsize", "batch_size"]),

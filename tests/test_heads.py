@@ -242,15 +242,9 @@ def test_actor_critic_shapes_with_real_backbones(mode, critic):
     torch.testing.assert_close(ac.act(graph, deterministic=True), dist.logits.argmax(-1))
 
 
-def test_actor_critic_mlp_backbone_and_continuous_head_with_a_factory():
+def test_actor_critic_takes_any_backbone_module_and_a_continuous_head():
     graph = _edge_graph()
-    ac = build_actor_critic(
-        ContinuousActions(2),
-        H,
-        2,
-        {"actor": {"backbone": "tiny"}, "critic_mode": "mappo_team", "head": {"squash": True}},
-        backbone_factory=lambda name, node_dim, edge_dim, options: TinyBackbone(node_dim),
-    )
+    ac = ActorCritic(ContinuousActions(2), TinyBackbone(H), None, critic_mode="mappo_team", head={"squash": True})
     actions = ac.act(graph)
     assert actions.shape == (2, 2, 2)
     log_prob, entropy, value = ac.evaluate_actions(graph, actions)

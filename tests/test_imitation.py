@@ -9,6 +9,7 @@ from torch import Tensor
 
 from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
 from swarmgnn.algos.imitation import BC, BCConfig, DAgger, DAggerConfig, beta_schedule, imitation_loss
+from swarmgnn.core.config import parse_config
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ContinuousActions, DiscreteActions
 from swarmgnn.envs import TASKS, make_task
@@ -300,21 +301,21 @@ def test_potential_field_expert_beats_goal_seeking_on_flocking() -> None:
 @pytest.mark.parametrize(
     ("config", "field"),
     [
-        (DAggerConfig(beta_decay=1.5), "learner.beta_decay"),
-        (DAggerConfig(beta_min=0.9, beta_start=0.5), "learner.beta_min"),
-        (DAggerConfig(mixture="team"), "learner.mixture"),
-        (DAggerConfig(buffer_size=0), "learner.buffer_size"),
-        (DAggerConfig(round_steps=-1), "learner.round_steps"),
-        (DAggerConfig(lr=0.0), "learner.lr"),
-        (DAggerConfig(optimizer="lbfgs"), "learner.optimizer"),
-        (BCConfig(), "learner.dataset"),
-        (BCConfig(expert="goal_seeking", batch_size=0), "learner.batch_size"),
-        (BCConfig(expert="goal_seeking", learner_action="greedy"), "learner.learner_action"),
+        (DAggerConfig(beta_decay=1.5), "learner.options.beta_decay"),
+        (DAggerConfig(beta_min=0.9, beta_start=0.5), "learner.options.beta_min"),
+        (DAggerConfig(mixture="team"), "learner.options.mixture"),
+        (DAggerConfig(buffer_size=0), "learner.options.buffer_size"),
+        (DAggerConfig(round_steps=-1), "learner.options.round_steps"),
+        (DAggerConfig(lr=0.0), "learner.options.lr"),
+        (DAggerConfig(optimizer="lbfgs"), "learner.options.optimizer"),
+        (BCConfig(), "learner.options.dataset"),
+        (BCConfig(expert="goal_seeking", batch_size=0), "learner.options.batch_size"),
+        (BCConfig(expert="goal_seeking", learner_action="greedy"), "learner.options.learner_action"),
     ],
 )
 def test_bad_options_raise_config_error(config, field: str) -> None:
     with pytest.raises(ConfigError) as err:
-        config.validate()
+        parse_config(type(config), config, "learner.options")
     assert err.value.field == field
 
 
@@ -322,7 +323,7 @@ def test_configs_reject_bad_imitation_options() -> None:
     base = {"task": {"name": "flocking"}, "model": {"name": "actor_critic"}}
     with pytest.raises(ConfigError, match="learner.options.beta"):
         config_from_dict({**base, "learner": {"name": "dagger", "options": {"beta": 0.5}}})
-    with pytest.raises(ConfigError, match="learner.dataset"):
+    with pytest.raises(ConfigError, match="learner.options.dataset"):
         config_from_dict({**base, "learner": {"name": "bc"}})
     env = small_t1(num_envs=2, max_steps=4)
     with pytest.raises(ConfigError, match="expert"):

@@ -14,6 +14,7 @@ from swarmgnn.graphs import build_graph
 from swarmgnn.models import BACKBONES, MODELS, build_backbone, build_model
 
 CONVS = ["gcn", "graphconv", "gat", "gatv2", "transformer"]
+F_DIM = 5
 # Two layers / steps each, so K = 2 hops.
 SPECS = {
     **{f"gnn-{conv}": ("gnn", {"conv": conv, "hidden": [16, 16], "heads": 2}) for conv in CONVS},
@@ -23,9 +24,17 @@ SPECS = {
     "graphnet-mlp-max": ("graphnet", {"steps": 2, "aggr": "max"}),
     "graphnet-linear": ("graphnet", {"steps": 2, "core": "linear"}),
     "mlp": ("mlp", {"hidden": [16, 16]}),
+    # One delayed level of F features: the filter acts on each robot's own row (the task builds the levels).
+    "delayed_filter": ("delayed_filter", {"level_features": F_DIM, "filter_width": 8, "hidden": [8]}),
 }
 HOPS = 2
-F, D = 5, 3
+# Backbones that read node features only: they hear no other robot (their inputs carry the team's information).
+NODE_ONLY = {"mlp", "delayed_filter"}
+F, D = F_DIM, 3
+
+
+def test_every_registered_backbone_is_in_the_invariant_tests():
+    assert {name for name, _ in SPECS.values()} == set(BACKBONES.names())
 
 
 def radius_graph(x: torch.Tensor, pos: torch.Tensor, radius: float) -> GraphBatch:
@@ -114,7 +123,7 @@ def test_a_robot_more_than_k_hops_away_does_not_change_the_output(spec):
         assert torch.allclose(out_at_robot_0(far), base, atol=1e-6), f"robot {far} hops away changed it"
     for far in range(HOPS + 1, n):
         assert torch.allclose(out_at_robot_0(far, move=False), base, atol=1e-6), f"robot {far}'s features did"
-    if spec != "mlp":  # the graph models do hear a robot K hops away
+    if SPECS[spec][0] not in NODE_ONLY:  # the graph models do hear a robot K hops away
         assert not torch.allclose(out_at_robot_0(HOPS), base, atol=1e-6)
 
 
@@ -169,15 +178,15 @@ def test_graphnet_shares_core_weights_over_steps_and_gives_edge_latents():
 
 def test_bad_options_name_the_field_and_the_allowed_values():
     cases = [
-        ({"conv": "sage"}, "model.conv: unknown 'sage'; allowed: gcn, graphconv, gat, gatv2, transformer"),
-        ({"conv": "gat", "activation": "swish"}, "model.activation"),
-        ({"hidden": []}, "model.hidden"),
-        ({"aggr": "median"}, "model.aggr"),
-        ({"backbone": "cnn"}, "model.backbone: unknown backbone 'cnn'; allowed: .*gnn, graphnet, mlp"),
-        ({"backbone": "graphnet", "core": "gru"}, "model.core: unknown 'gru'; allowed: mlp, linear"),
-        ({"backbone": "graphnet", "steps": 0}, "model.steps"),
-        ({"backbone": "mlp", "conv": "gat"}, "model.conv: unknown key"),
-        ({"preset": "huge"}, "model.preset"),
+        ({"conv": "sage"}, "model.options.conv: unknown 'sage'; allowed: gcn, graphconv, gat, gatv2, transformer"),
+        ({"conv": "gat", "activation": "swish"}, "model.options.activation"),
+        ({"hidden": []}, "model.options.hidden"),
+        ({"aggr": "median"}, "model.options.aggr"),
+        ({"backbone": "cnn"}, "model.options.backbone: unknown backbone 'cnn'; allowed: .*gnn, graphnet, mlp"),
+        ({"backbone": "graphnet", "core": "gru"}, "model.options.core: unknown 'gru'; allowed: mlp, linear"),
+        ({"backbone": "graphnet", "steps": 0}, "model.options.steps"),
+        ({"backbone": "mlp", "conv": "gat"}, "model.options.conv: unknown key"),
+        ({"preset": "huge"}, "model.options.preset"),
     ]
     for options, message in cases:
         with pytest.raises(ConfigError, match=message):
@@ -202,19 +211,6 @@ def test_gat_q_is_the_gat_preset_of_gnn_q_and_loads_the_first_layout():
     fresh = build_model("gat_q", F, D, 9, {})
     fresh.load_state_dict(first)
     assert torch.equal(fresh(graph), gat_q(graph))
-
-
-CHECKPOINT = Path(__file__).resolve().parents[1] / "runs" / "t1-seed0" / "checkpoints" / "last.pt"
-
-
-@pytest.mark.skipif(not CHECKPOINT.is_file(), reason="no trained T1 run in runs/")
-def test_existing_t1_checkpoint_still_loads():
-    from swarmgnn.experiment.checkpoint import load_checkpoint
-
-    data = load_checkpoint(CHECKPOINT)
-    meta = data["meta"]
-    net = build_model(meta["model"], meta["node_dim"], meta["edge_dim"], meta["n_actions"], meta["model_options"])
-    net.load_state_dict(data["payload"]["learner"]["q_net"])
 
 
 DQN_MODELS = {

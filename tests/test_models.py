@@ -54,9 +54,9 @@ def test_thesis_preset_and_bad_options():
     assert torch.allclose(thesis(lonely(obs)), thesis(lonely(moved)))
     custom = build_model("gat_q", builder.node_dim, builder.edge_dim, 9, {"hidden": [16, 8], "head": []})
     assert len(custom.backbone.convs) == 2
-    with pytest.raises(ConfigError, match="model.preset"):
+    with pytest.raises(ConfigError, match="model.options.preset"):
         build_model("gat_q", 8, 3, 9, {"preset": "nope"})
-    with pytest.raises(ConfigError, match="model.hidden"):
+    with pytest.raises(ConfigError, match="model.options.hidden"):
         build_model("gat_q", 8, 3, 9, {"hidden": "wide"})
-    with pytest.raises(ConfigError, match="model.depth"):
+    with pytest.raises(ConfigError, match="model.options.depth"):
         build_model("gat_q", 8, 3, 9, {"depth": 3})

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from tiny_runs import TINY_DQN
 
 from swarmgnn.core.errors import RunError
 from swarmgnn.core.learner import IterationStats, Learner
@@ -44,27 +45,8 @@ LEARNERS = {
         },
     },
 }
-# The command line's tiny DQN run (tests/test_cli.py), validated too.
-TINY = {
-    "name": "tiny",
-    "seed": 0,
-    "task": {
-        "name": "obstacle_avoidance",
-        "n_agents": 2,
-        "num_envs": 8,
-        "max_steps": 10,
-        "options": {"shared_reward": False},
-    },
-    "model": {"name": "gat_q", "options": {"hidden": [8, 8], "head": [8]}},
-    "learner": {"name": "dqn", "options": {"learning_starts": 16, "batch_size": 16, "buffer_size": 500}},
-    "train": {
-        "total_transitions": 320,
-        "log_every": 80,
-        "checkpoint_every": 160,
-        "validate_every": 160,
-        "validate_episodes": 2,
-    },
-}
+# The command line's tiny DQN run, validated too.
+TINY = {**TINY_DQN, "train": {**TINY_DQN["train"], "validate_every": 160, "validate_episodes": 2}}
 
 
 def tiny(total: int = 320, **train: int) -> ExperimentConfig:

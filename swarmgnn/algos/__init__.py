@@ -1,27 +1,15 @@
-"""Learners over `TeamEnv`s and graph policies, registered by name."""
+"""Learners over `TeamEnv`s and graph policies, registered by name (each entry is its config class,
+which says what kind of network it trains and which of its settings name an expert)."""
 
 from swarmgnn.algos.dqn import DQN, DQNConfig
 from swarmgnn.algos.imitation import BC, BCConfig, DAgger, DAggerConfig
 from swarmgnn.algos.ppo import PPO, PPOConfig
+from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.registry import Registry
 
-LEARNERS: Registry[type] = Registry("learner")
-LEARNERS.register("dqn", "DQN with a tensor replay buffer, batched over B environments")(DQN)
-LEARNERS.register("ppo", "PPO (IPPO or MAPPO by the model's critic_mode), batched rollouts, GAE")(PPO)
-LEARNER_CONFIGS: dict[str, type] = {"dqn": DQNConfig, "ppo": PPOConfig}
-LEARNERS.register("bc", "behaviour cloning from a recorded expert dataset (NLL / MSE)")(BC)
-LEARNERS.register("dagger", "DAgger: beta-mixture rollouts labelled by the expert, FIFO aggregation")(DAgger)
-LEARNER_CONFIGS.update({"bc": BCConfig, "dagger": DAggerConfig})
-
-# Learners that train a Q-network (`models.build_model`); every other learner trains an
-# `ActorCritic` (`models.actor_critic.build_actor_critic`).
-Q_LEARNERS = frozenset({"dqn"})
-
-
-def uses_q_network(name: str) -> bool:
-    """Whether learner `name` trains a Q-network (else an `ActorCritic` policy)."""
-    return name in Q_LEARNERS
-
+LEARNERS: Registry[type[LearnerConfig]] = Registry("learner")
+for _config in (DQNConfig, PPOConfig, BCConfig, DAggerConfig):
+    LEARNERS.add(_config)
 
 __all__ = [
     "BC",
@@ -31,9 +19,6 @@ __all__ = [
     "DQN",
     "DQNConfig",
     "LEARNERS",
-    "LEARNER_CONFIGS",
     "PPO",
     "PPOConfig",
-    "Q_LEARNERS",
-    "uses_q_network",
 ]

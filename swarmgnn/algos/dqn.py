@@ -9,68 +9,61 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from swarmgnn.algos.optim import check_optimizer, make_optimizer
+from swarmgnn.algos.optim import MAX_COUNT, OPTIMIZER_NAMES, make_optimizer
 from swarmgnn.algos.replay import NStepWindow, ReplayBuffer
-from swarmgnn.algos.schedules import EpsilonSchedule
+from swarmgnn.algos.schedules import SCHEDULES, EpsilonSchedule
+from swarmgnn.core.components import LearnerConfig
+from swarmgnn.core.config import parse_config, setting
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.learner import IterationStats, Learner
 
 
 @dataclass
-class DQNConfig:
+class DQNConfig(LearnerConfig):
     """DQN settings. Defaults follow the thesis where it gives them (batch 256, gamma 0.99,
     Huber loss, RMSprop 1e-4, buffer 6000, epsilon 0.99 -> 0.05 with x0.9 per episode)."""
 
-    buffer_size: int = 6000
-    batch_size: int = 256
-    gamma: float = 0.99
-    lr: float = 1e-4
-    optimizer: str = "rmsprop"
-    grad_clip: float = 10.0
-    target_update: int = 1000
-    tau: float | None = None
-    eps_schedule: str = "exponential"
-    eps_start: float = 0.99
-    eps_end: float = 0.05
-    eps_decay: float = 0.9
-    eps_duration: int = 50_000
-    double_dqn: bool = False
-    n_step: int = 1
-    updates_per_step: int = 1
-    learning_starts: int = 1000
-    reward_scale: float = 1.0
-    exploration_expert: str | None = None
-    expert_fraction: float = 0.5
-    expert_margin: float = 0.0
-    expert_margin_weight: float = 1.0
+    name: ClassVar[str] = "dqn"
+    description: ClassVar[str] = "DQN with a tensor replay buffer, batched over B environments"
+    network: ClassVar[str] = "q_network"
+    expert_fields: ClassVar[tuple[str, ...]] = ("exploration_expert",)
 
-    def validate(self) -> None:
-        positive = ("buffer_size", "batch_size", "target_update", "learning_starts", "eps_duration", "n_step")
-        for name in positive:
-            if getattr(self, name) < 1:
-                raise ConfigError(f"learner.{name}", f"must be >= 1, got {getattr(self, name)}")
-        if self.updates_per_step < 0:
-            raise ConfigError("learner.updates_per_step", f"must be >= 0, got {self.updates_per_step}")
-        if not 0 <= self.gamma <= 1:
-            raise ConfigError("learner.gamma", f"must be in [0, 1], got {self.gamma}")
-        if self.lr <= 0:
-            raise ConfigError("learner.lr", f"must be > 0, got {self.lr}")
-        if self.tau is not None and not 0 < self.tau <= 1:
-            raise ConfigError("learner.tau", f"must be in (0, 1] or null, got {self.tau}")
-        if not 0 <= self.expert_fraction <= 1:
-            raise ConfigError("learner.expert_fraction", f"must be in [0, 1], got {self.expert_fraction}")
-        for name in ("expert_margin", "expert_margin_weight"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"learner.{name}", f"must be >= 0, got {getattr(self, name)}")
+    buffer_size: int = setting(6000, "replay capacity, in transitions of one environment", ge=1, le=MAX_COUNT)
+    batch_size: int = setting(256, "transitions per gradient step", ge=1, le=MAX_COUNT)
+    gamma: float = setting(0.99, "discount", ge=0, le=1)
+    lr: float = setting(1e-4, "learning rate", gt=0)
+    optimizer: str = setting("rmsprop", "optimizer", choices=OPTIMIZER_NAMES)
+    grad_clip: float = setting(10.0, "gradient norm clip", gt=0)
+    target_update: int = setting(1000, "transitions between hard target syncs (when tau is null)", ge=1)
+    tau: float | None = setting(None, "Polyak rate of a soft target update every step (null: hard syncs)", gt=0, le=1)
+    eps_schedule: str = setting("exponential", "epsilon schedule", choices=SCHEDULES)
+    eps_start: float = setting(0.99, "initial epsilon", ge=0, le=1)
+    eps_end: float = setting(0.05, "final epsilon", ge=0, le=1)
+    eps_decay: float = setting(0.9, "exponential schedule: factor per episode", gt=0, le=1)
+    eps_duration: int = setting(50_000, "linear schedule: transitions from start to end", ge=1)
+    double_dqn: bool = setting(False, "Double DQN targets")
+    n_step: int = setting(1, "n of n-step returns", ge=1, le=1000)
+    updates_per_step: int = setting(1, "gradient steps per batched env step", ge=0, le=10_000)
+    learning_starts: int = setting(1000, "transitions before the first update", ge=1)
+    reward_scale: float = setting(1.0, "rewards are multiplied by it", ge=0)
+    exploration_expert: str | None = setting(None, "expert whose actions replace part of the random exploration")
+    expert_fraction: float = setting(0.5, "share of exploratory actions taken from the expert", ge=0, le=1)
+    expert_margin: float = setting(0.0, "DQfD large-margin l on the expert's actions (0: off)", ge=0)
+    expert_margin_weight: float = setting(1.0, "weight of the margin loss", ge=0)
+
+    def check(self, path: str) -> None:
         if self.expert_margin > 0 and self.exploration_expert is None:
-            raise ConfigError("learner.expert_margin", "needs learner.exploration_expert (the demonstrator)")
-        check_optimizer(self.optimizer)
+            raise ConfigError(f"{path}.expert_margin", "needs learner.options.exploration_expert (the demonstrator)")
+
+    def build(self, env: TeamEnv, net: nn.Module, expert: Expert | None = None) -> DQN:
+        return DQN(env, net, self, expert)
 
 
 class DQN(Learner):
@@ -103,9 +96,9 @@ class DQN(Learner):
     log_keys: tuple[str, ...] = ()  # no learner-specific stats: loss and epsilon have their own columns
 
     def __init__(self, env: TeamEnv, q_net: nn.Module, config: DQNConfig, expert: Expert | None = None) -> None:
-        config.validate()
+        config = parse_config(DQNConfig, config, "learner.options")
         if config.exploration_expert is not None and expert is None:
-            raise ConfigError("learner.exploration_expert", "is set but no expert object was given to DQN")
+            raise ConfigError("learner.options.exploration_expert", "is set but no expert object was given to DQN")
         self.env = env
         self.expert = expert
         self.config = config

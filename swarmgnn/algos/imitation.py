@@ -14,7 +14,7 @@ given (a BC dataset's rows, or the states DAgger labelled).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import torch
 import torch.nn.functional as F
@@ -22,7 +22,9 @@ from torch import Tensor, nn
 from torch.distributions import Distribution
 
 from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
-from swarmgnn.algos.optim import check_optimizer, make_optimizer
+from swarmgnn.algos.optim import MAX_COUNT, OPTIMIZER_NAMES, make_optimizer
+from swarmgnn.core.components import LearnerConfig
+from swarmgnn.core.config import parse_config, setting
 from swarmgnn.core.env import Expert, Observation, StepResult, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
@@ -67,20 +69,6 @@ def imitation_loss(
 def beta_schedule(rounds: int, start: float, decay: float, floor: float) -> float:
     """DAgger's expert probability after `rounds` finished rounds: `max(floor, start * decay ** rounds)`."""
     return max(floor, start * decay**rounds)
-
-
-def _check_common(config: BCConfig | DAggerConfig) -> None:
-    if config.batch_size < 1:
-        raise ConfigError("learner.batch_size", f"must be >= 1, got {config.batch_size}")
-    if config.lr <= 0:
-        raise ConfigError("learner.lr", f"must be > 0, got {config.lr}")
-    if config.grad_clip <= 0:
-        raise ConfigError("learner.grad_clip", f"must be > 0, got {config.grad_clip}")
-    check_optimizer(config.optimizer)
-    if config.learner_action not in LEARNER_ACTIONS:
-        raise ConfigError(
-            "learner.learner_action", f"unknown {config.learner_action!r}; allowed: {', '.join(LEARNER_ACTIONS)}"
-        )
 
 
 class _Imitation(Learner):
@@ -167,7 +155,7 @@ class _Imitation(Learner):
 
 
 @dataclass
-class BCConfig:
+class BCConfig(LearnerConfig):
     """Behaviour-cloning settings.
 
     - `dataset`: a file written by `swarmgnn record-expert`; when null, `record_transitions`
@@ -177,25 +165,28 @@ class BCConfig:
       its mode or a sample), so training logs the cloned policy's episode returns.
     """
 
-    dataset: str | None = None
-    expert: str | None = None
-    record_transitions: int = 10_000
-    batch_size: int = 256
-    lr: float = 1e-3
-    optimizer: str = "adam"
-    grad_clip: float = 10.0
-    updates_per_step: int = 4
-    learner_action: str = "mode"
+    name: ClassVar[str] = "bc"
+    description: ClassVar[str] = "behaviour cloning from a recorded expert dataset (NLL / MSE)"
+    expert_fields: ClassVar[tuple[str, ...]] = ("expert",)
 
-    def validate(self, needs_source: bool = True) -> None:
-        """`needs_source`: a dataset file or an expert name must be set (not when a dataset object is given)."""
-        _check_common(self)
-        if needs_source and self.dataset is None and self.expert is None:
-            raise ConfigError("learner.dataset", "give a dataset file, or an expert to record one with (expert)")
-        if self.record_transitions < 1:
-            raise ConfigError("learner.record_transitions", f"must be >= 1, got {self.record_transitions}")
-        if self.updates_per_step < 0:
-            raise ConfigError("learner.updates_per_step", f"must be >= 0, got {self.updates_per_step}")
+    dataset: str | None = setting(None, "dataset file from `swarmgnn record-expert` (null: record one from expert)")
+    expert: str | None = setting(None, "expert that records the dataset at start when no file is given")
+    record_transitions: int = setting(10_000, "states to record when no file is given", ge=1, le=MAX_COUNT)
+    batch_size: int = setting(256, "dataset rows per gradient step", ge=1, le=MAX_COUNT)
+    lr: float = setting(1e-3, "learning rate", gt=0)
+    optimizer: str = setting("adam", "optimizer", choices=OPTIMIZER_NAMES)
+    grad_clip: float = setting(10.0, "gradient norm clip", gt=0)
+    updates_per_step: int = setting(4, "gradient steps per batched env step", ge=0, le=10_000)
+    learner_action: str = setting(
+        "mode", "the policy's action when it acts: its mode or a sample", choices=LEARNER_ACTIONS
+    )
+
+    def check(self, path: str) -> None:
+        if self.dataset is None and self.expert is None:
+            raise ConfigError(f"{path}.dataset", "give a dataset file, or an expert to record one with (expert)")
+
+    def build(self, env: TeamEnv, net: nn.Module, expert: Expert | None = None) -> BC:
+        return BC(env, net, self, expert)
 
 
 class BC(_Imitation):
@@ -217,7 +208,8 @@ class BC(_Imitation):
         expert: Expert | None = None,
         dataset: ExpertDataset | None = None,
     ) -> None:
-        config.validate(needs_source=dataset is None)
+        if dataset is None:  # a dataset object stands in for the file or the expert
+            config = parse_config(BCConfig, config, "learner.options")
         if dataset is None and config.dataset is not None:
             dataset = ExpertDataset.load(config.dataset, field="learner.options.dataset")
         if dataset is None and expert is None:
@@ -268,7 +260,7 @@ class BC(_Imitation):
 
 
 @dataclass
-class DAggerConfig:
+class DAggerConfig(LearnerConfig):
     """DAgger settings (CoRL'19 values where it gives them).
 
     - Mixture policy: at every step, each environment (`mixture: env`) or each robot
@@ -284,35 +276,31 @@ class DAggerConfig:
     - `expert`: the expert's registered name (the wiring builds the object).
     """
 
-    expert: str | None = None
-    beta_start: float = 1.0
-    beta_decay: float = 0.993
-    beta_min: float = 0.5
-    mixture: str = "env"
-    learner_action: str = "mode"
-    buffer_size: int = 10_000
-    round_steps: int = 0
-    updates_per_round: int = 200
-    batch_size: int = 256
-    lr: float = 5e-5
-    optimizer: str = "adam"
-    grad_clip: float = 10.0
+    name: ClassVar[str] = "dagger"
+    description: ClassVar[str] = "DAgger: beta-mixture rollouts labelled by the expert, FIFO aggregation"
+    expert_fields: ClassVar[tuple[str, ...]] = ("expert",)
+    needs_expert: ClassVar[bool] = True
 
-    def validate(self) -> None:
-        _check_common(self)
-        for name in ("beta_start", "beta_decay", "beta_min"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ConfigError(f"learner.{name}", f"must be in [0, 1], got {getattr(self, name)}")
+    expert: str | None = setting(None, "the expert that labels every visited state (required)")
+    beta_start: float = setting(1.0, "expert probability of the first round", ge=0, le=1)
+    beta_decay: float = setting(0.993, "beta factor per round", ge=0, le=1)
+    beta_min: float = setting(0.5, "floor of beta", ge=0, le=1)
+    mixture: str = setting("env", "who draws expert-or-learner: each environment or each robot", choices=MIXTURES)
+    learner_action: str = setting("mode", "the learner's action: its mode or a sample", choices=LEARNER_ACTIONS)
+    buffer_size: int = setting(10_000, "FIFO capacity, in single-environment states", ge=1, le=MAX_COUNT)
+    round_steps: int = setting(0, "batched env steps per round (0: one episode)", ge=0)
+    updates_per_round: int = setting(200, "gradient steps after each round", ge=0, le=1_000_000)
+    batch_size: int = setting(256, "states per gradient step", ge=1, le=MAX_COUNT)
+    lr: float = setting(5e-5, "learning rate", gt=0)
+    optimizer: str = setting("adam", "optimizer", choices=OPTIMIZER_NAMES)
+    grad_clip: float = setting(10.0, "gradient norm clip", gt=0)
+
+    def check(self, path: str) -> None:
         if self.beta_min > self.beta_start:
-            raise ConfigError("learner.beta_min", f"must be <= beta_start ({self.beta_start}), got {self.beta_min}")
-        if self.mixture not in MIXTURES:
-            raise ConfigError("learner.mixture", f"unknown {self.mixture!r}; allowed: {', '.join(MIXTURES)}")
-        if self.buffer_size < 1:
-            raise ConfigError("learner.buffer_size", f"must be >= 1, got {self.buffer_size}")
-        if self.round_steps < 0:
-            raise ConfigError("learner.round_steps", f"must be >= 0 (0: one episode), got {self.round_steps}")
-        if self.updates_per_round < 0:
-            raise ConfigError("learner.updates_per_round", f"must be >= 0, got {self.updates_per_round}")
+            raise ConfigError(f"{path}.beta_min", f"must be <= beta_start ({self.beta_start}), got {self.beta_min}")
+
+    def build(self, env: TeamEnv, net: nn.Module, expert: Expert | None = None) -> DAgger:
+        return DAgger(env, net, self, expert)
 
 
 class DAgger(_Imitation):
@@ -327,7 +315,7 @@ class DAgger(_Imitation):
     """
 
     def __init__(self, env: TeamEnv, policy: nn.Module, config: DAggerConfig, expert: Expert | None = None) -> None:
-        config.validate()
+        config = parse_config(DAggerConfig, config, "learner.options")
         if expert is None:
             raise ConfigError("learner.options.expert", "DAgger needs an expert object (name one in learner.expert)")
         super().__init__(env, policy, config, capacity=config.buffer_size)

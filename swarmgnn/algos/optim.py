@@ -13,13 +13,12 @@ OPTIMIZERS: dict[str, type[torch.optim.Optimizer]] = {
     "rmsprop": torch.optim.RMSprop,
     "sgd": torch.optim.SGD,
 }
-
-
-def check_optimizer(name: str) -> None:
-    if name not in OPTIMIZERS:
-        raise ConfigError("learner.optimizer", f"unknown {name!r}; allowed: {', '.join(OPTIMIZERS)}")
+OPTIMIZER_NAMES = tuple(OPTIMIZERS)
+# Upper bound of the learners' counts (buffer sizes, batch sizes): larger ones cannot be allocated.
+MAX_COUNT = 100_000_000
 
 
 def make_optimizer(name: str, parameters: Iterable[torch.nn.Parameter], lr: float) -> torch.optim.Optimizer:
-    check_optimizer(name)
+    if name not in OPTIMIZERS:
+        raise ConfigError("learner.options.optimizer", f"unknown {name!r}; allowed: {', '.join(OPTIMIZERS)}")
     return OPTIMIZERS[name](parameters, lr=lr)

@@ -20,21 +20,25 @@ clip 0.2, GAE 0.95, gamma 0.99, gradient norm 0.5.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from torch import Tensor, nn
 
+from swarmgnn.algos.optim import MAX_COUNT
 from swarmgnn.algos.rollout import Rollout, collect, gae
-from swarmgnn.core.env import Observation, TeamEnv
-from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.components import LearnerConfig
+from swarmgnn.core.config import parse_config, setting
+from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.learner import IterationStats, Learner
 
 LR_SCHEDULES = ("constant", "linear")
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(LearnerConfig):
     """PPO settings (counts of steps are environment-steps; one env-step holds N robot samples).
 
     - `rollout_steps`: T, batched steps per rollout (T x B env-steps per iteration).
@@ -49,47 +53,31 @@ class PPOConfig:
     - `target_kl`: stop the epochs of an iteration early once the approximate KL exceeds it (null: never).
     """
 
-    rollout_steps: int = 32
-    epochs: int = 4
-    minibatch_size: int = 512
-    lr: float = 3e-4
-    lr_schedule: str = "linear"
-    total_steps: int = 0
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip: float = 0.2
-    value_clip: float | None = None
-    value_coef: float = 0.5
-    entropy_coef: float = 0.0
-    normalize_advantages: bool = True
-    max_grad_norm: float = 0.5
-    reward_scale: float = 1.0
-    target_kl: float | None = None
+    name: ClassVar[str] = "ppo"
+    description: ClassVar[str] = "PPO (IPPO or MAPPO by the model's critic_mode), batched rollouts, GAE"
 
-    def validate(self) -> None:
-        for name in ("rollout_steps", "epochs", "minibatch_size"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"learner.options.{name}", f"must be >= 1, got {getattr(self, name)}")
-        if self.total_steps < 0:
-            raise ConfigError("learner.options.total_steps", f"must be >= 0, got {self.total_steps}")
-        if self.lr <= 0:
-            raise ConfigError("learner.options.lr", f"must be > 0, got {self.lr}")
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ConfigError(
-                "learner.options.lr_schedule", f"unknown {self.lr_schedule!r}; allowed: {', '.join(LR_SCHEDULES)}"
-            )
-        for name in ("gamma", "gae_lambda"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ConfigError(f"learner.options.{name}", f"must be in [0, 1], got {getattr(self, name)}")
-        if self.clip <= 0:
-            raise ConfigError("learner.options.clip", f"must be > 0, got {self.clip}")
-        if self.value_clip is not None and self.value_clip <= 0:
-            raise ConfigError("learner.options.value_clip", f"must be > 0 or null, got {self.value_clip}")
-        for name in ("value_coef", "entropy_coef", "max_grad_norm", "reward_scale"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"learner.options.{name}", f"must be >= 0, got {getattr(self, name)}")
-        if self.target_kl is not None and self.target_kl <= 0:
-            raise ConfigError("learner.options.target_kl", f"must be > 0 or null, got {self.target_kl}")
+    rollout_steps: int = setting(32, "T, batched steps per rollout", ge=1, le=100_000)
+    epochs: int = setting(4, "passes over each rollout", ge=1, le=10_000)
+    minibatch_size: int = setting(512, "env-steps per gradient step", ge=1, le=MAX_COUNT)
+    lr: float = setting(3e-4, "learning rate", gt=0)
+    lr_schedule: str = setting("linear", "constant, or linear to 0 over total_steps", choices=LR_SCHEDULES)
+    total_steps: int = setting(0, "env-steps the linear schedule spans (0: train.total_transitions)", ge=0)
+    gamma: float = setting(0.99, "discount", ge=0, le=1)
+    gae_lambda: float = setting(0.95, "GAE lambda", ge=0, le=1)
+    clip: float = setting(0.2, "surrogate clip epsilon", gt=0)
+    value_clip: float | None = setting(None, "clip of the value change around the old value (null: none)", gt=0)
+    value_coef: float = setting(0.5, "weight of the value loss", ge=0)
+    entropy_coef: float = setting(0.0, "weight of the entropy bonus", ge=0)
+    normalize_advantages: bool = setting(True, "normalize advantages over the whole rollout")
+    max_grad_norm: float = setting(0.5, "gradient norm clip", ge=0)
+    reward_scale: float = setting(1.0, "rewards are multiplied by it before GAE", ge=0)
+    target_kl: float | None = setting(None, "stop an iteration's epochs once approx. KL exceeds it (null: never)", gt=0)
+
+    def for_run(self, total_transitions: int) -> PPOConfig:
+        return dataclasses.replace(self, total_steps=total_transitions) if self.total_steps == 0 else self
+
+    def build(self, env: TeamEnv, net: nn.Module, expert: Expert | None = None) -> PPO:
+        return PPO(env, net, self)
 
 
 class PPO(Learner):
@@ -105,7 +93,7 @@ class PPO(Learner):
     log_keys: tuple[str, ...] = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "lr")
 
     def __init__(self, env: TeamEnv, policy: nn.Module, config: PPOConfig) -> None:
-        config.validate()
+        config = parse_config(PPOConfig, config, "learner.options")
         self.env = env
         self.policy = policy
         self.config = config

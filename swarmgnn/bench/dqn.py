@@ -246,7 +246,7 @@ def _race(cap_minutes: float, check_every_s: float = 20.0) -> dict[str, Any]:
         random.seed(0)
         if side == "swarmgnn":
             cfg = load_config("configs/t1_go_to_position.yaml")
-            env = make_task("go_to_position", seed=0, **cfg.task.make_kwargs())
+            env = cfg.task.build(seed=0)
             net = build_model("gat_q", env.graph_builder.node_dim, 3, 9, cfg.model.options)
             learner = DQN(env, net, DQNConfig(**cfg.learner.options))
             learner.start(0)

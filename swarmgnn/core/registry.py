@@ -1,9 +1,14 @@
-"""Name -> factory registries; configs name tasks, models, learners and experts by these names."""
+"""Name -> entry registries; configs name tasks, models, backbones, learners and experts by these names.
+
+Tasks, models, backbones and learners register their typed config class (`Registry.add`): the
+class names its entry, describes it, carries its settings and knows what it builds. Experts
+register a factory with a description (`Registry.register`).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 from swarmgnn.core.errors import ConfigError
 
@@ -11,7 +16,7 @@ T = TypeVar("T")
 
 
 class Registry(Generic[T]):
-    """A mapping from names to factories, with a one-line description for each.
+    """A mapping from names to entries, with a one-line description for each.
 
     Args:
         kind: what is registered ("task", "model", ...), used in error messages.
@@ -22,15 +27,21 @@ class Registry(Generic[T]):
         self._entries: dict[str, tuple[T, str]] = {}
 
     def register(self, name: str, description: str) -> Callable[[T], T]:
-        def add(factory: T) -> T:
+        """Decorator: register `entry` under `name`."""
+
+        def add(entry: T) -> T:
             if name in self._entries:
                 raise ValueError(f"{self.kind} {name!r} is registered twice")
-            self._entries[name] = (factory, description)
-            return factory
+            self._entries[name] = (entry, description)
+            return entry
 
         return add
 
-    def get(self, name: str, field: str | None = None) -> T:
+    def add(self, config_class: Any) -> Any:
+        """Register a config class under its own `name` and `description` (usable as a decorator)."""
+        return self.register(config_class.name, config_class.description)(config_class)
+
+    def get(self, name: object, field: str | None = None) -> T:
         if not isinstance(name, str) or name not in self._entries:
             allowed = ", ".join(sorted(self._entries))
             raise ConfigError(field or self.kind, f"unknown {self.kind} {name!r}; allowed: {allowed}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from torch import Tensor
@@ -11,6 +12,8 @@ from torch import Tensor
 @dataclass(frozen=True)
 class DiscreteActions:
     """`n` discrete actions per robot; a batch of actions is an int64 tensor `[B, N]`."""
+
+    kind: ClassVar[str] = "discrete"
 
     n: int
 
@@ -23,6 +26,8 @@ class DiscreteActions:
 @dataclass(frozen=True)
 class ContinuousActions:
     """`dim` real actions per robot in the box [low, high]; a batch is a float tensor `[B, N, dim]`."""
+
+    kind: ClassVar[str] = "continuous"
 
     dim: int
     low: float = -1.0
@@ -39,6 +44,8 @@ class ContinuousActions:
 @dataclass(frozen=True)
 class MultiDiscreteActions:
     """One choice per component, component c among `nvec[c]` values; a batch is int64 `[B, N, len(nvec)]`."""
+
+    kind: ClassVar[str] = "multi_discrete"
 
     nvec: tuple[int, ...]
 
@@ -60,10 +67,14 @@ class EdgeChoiceActions:
     the count per robot.
     """
 
+    kind: ClassVar[str] = "edge_choice"
+
     max_candidates: int
 
 
 ActionSpace = DiscreteActions | ContinuousActions | MultiDiscreteActions | EdgeChoiceActions
+# The `kind` of each action space: what tasks declare and models say they support.
+ACTION_TYPES = ("discrete", "continuous", "multi_discrete", "edge_choice")
 
 # The 9 moves of a holonomic robot: 3 choices per axis. The flat index follows VMAS's
 # discrete encoding for discrete_action_nvec=[3, 3]: index = 3 * cx + cy, where per axis

@@ -1,5 +1,6 @@
 """Tasks: batched `TeamEnv`s, registered by name."""
 
-from swarmgnn.envs.registry import TASKS, make_task
+from swarmgnn.envs.registry import TASKS, make_task, task_spec
+from swarmgnn.envs.spec import TaskSpec
 
-__all__ = ["TASKS", "make_task"]
+__all__ = ["TASKS", "TaskSpec", "make_task", "task_spec"]

@@ -1,44 +1,31 @@
-"""The task registry: name -> function that builds a batched `TeamEnv`."""
+"""The task registry: name -> the task's config class (its `task.options`), which builds the batched `TeamEnv`."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
+from swarmgnn.core.components import TaskConfig
 from swarmgnn.core.env import TeamEnv
 from swarmgnn.core.registry import Registry
-from swarmgnn.envs.flocking import make_point_flocking
-from swarmgnn.envs.vmas import Flocking, GoToPosition, ObstacleAvoidance, VmasTeamEnv
-from swarmgnn.envs.vmas.navigation import Navigation
+from swarmgnn.envs.flocking import PointFlockingTask
+from swarmgnn.envs.spec import TaskSpec, parse_task, split_task_kwargs
+from swarmgnn.envs.vmas.tasks import VMAS_TASKS
 
-TaskFactory = Callable[..., TeamEnv]
-TASKS: Registry[TaskFactory] = Registry("task")
-
-
-def _vmas_task(scenario_class: type[GoToPosition]) -> TaskFactory:
-    def make(num_envs: int, n_agents: int, device: str = "cpu", seed: int = 0, **options: Any) -> TeamEnv:
-        return VmasTeamEnv(scenario_class(), num_envs=num_envs, n_agents=n_agents, device=device, seed=seed, **options)
-
-    return make
+TASKS: Registry[type[TaskConfig]] = Registry("task")
+for _task in (*VMAS_TASKS, PointFlockingTask):
+    TASKS.add(_task)
 
 
-TASKS.register("go_to_position", "T1 (VMAS): every robot drives to one goal; progress + on-goal reward")(
-    _vmas_task(GoToPosition)
-)
-TASKS.register("flocking", "T2 (VMAS): go to the goal holding 0.15 spacing, collisions penalized")(_vmas_task(Flocking))
-TASKS.register("obstacle_avoidance", "T3 (VMAS): flocking to the goal past an obstacle (landmark node)")(
-    _vmas_task(ObstacleAvoidance)
-)
-
-TASKS.register("point_flocking", "CoRL'19 point-mass flocking (pure torch): align velocities, delayed K-hop levels")(
-    make_point_flocking
-)
-
-TASKS.register("navigation", "VMAS's own navigation: each robot to its own goal, lidar, collisions penalized")(
-    _vmas_task(Navigation)  # type: ignore[arg-type]
-)
+def task_spec(raw: Any, path: str = "task") -> TaskSpec:
+    """The checked `TaskSpec` of a raw `task:` mapping (`{name, n_agents, ..., options: {...}}`)."""
+    return parse_task(TASKS, raw, path)
 
 
-def make_task(name: str, **kwargs: Any) -> TeamEnv:
-    """Build the registered task `name` with B = `num_envs` environments of `n_agents` robots."""
-    return TASKS.get(name, field="task.name")(**kwargs)
+def make_task(name: str, device: str = "cpu", seed: int = 0, **kwargs: Any) -> TeamEnv:
+    """Build the registered task `name` with B = `num_envs` environments of `n_agents` robots.
+
+    `kwargs` are the common settings (`n_agents`, `num_envs`, `max_steps`, `topology`, ...) and
+    the task's own options side by side (`make_task("flocking", num_envs=4, shared_reward=False)`).
+    """
+    common, options = split_task_kwargs(kwargs)
+    return task_spec({"name": name, **common, "options": options}).build(device=device, seed=seed)

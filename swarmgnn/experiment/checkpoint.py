@@ -10,7 +10,7 @@ from typing import Any
 import torch
 
 import swarmgnn
-from swarmgnn.core.errors import RunError
+from swarmgnn.core.errors import RunError, SwarmgnnError
 
 FORMAT = "swarmgnn-checkpoint/1"
 
@@ -55,9 +55,23 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
 
 
 def check_compatible(meta: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
-    """Refuse a checkpoint whose model or task differs from what the run needs."""
+    """Refuse a checkpoint whose model or task differs from what the run needs.
+
+    Model options are compared as resolved settings (defaults filled in), so a checkpoint that
+    recorded only the options given (as older versions did) matches the same model.
+    """
     for key in ("task", "model", "node_dim", "edge_dim", "n_actions", "model_options"):
-        if meta.get(key) != expected.get(key):
-            raise RunError(
-                f"checkpoint: {str(path)!r} has {key}={meta.get(key)!r} but this run needs {key}={expected.get(key)!r}"
-            )
+        have, need = meta.get(key), expected.get(key)
+        if key == "model_options":
+            have = _resolved_options(meta.get("model"), have)
+        if have != need:
+            raise RunError(f"checkpoint: {str(path)!r} has {key}={have!r} but this run needs {key}={need!r}")
+
+
+def _resolved_options(model: Any, options: Any) -> Any:
+    from swarmgnn.models import model_config
+
+    try:
+        return model_config(model, options).to_dict()
+    except SwarmgnnError:  # not a model of this version: compared as recorded
+        return options

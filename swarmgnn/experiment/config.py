@@ -1,61 +1,59 @@
-"""Experiment configs: YAML files with `key=value` overrides, validated into dataclasses."""
+"""Experiment configs: a YAML file plus `key=value` overrides, parsed once into one typed tree.
+
+`config_from_dict` checks the whole mapping — every key known, every type and bound right, every
+name registered, the learner, model and task fit together — and returns an `ExperimentConfig`
+whose sections are typed: `task` a `TaskSpec` (its `options` the task's config instance),
+`model.options` the model's config, `learner.options` the learner's, `train` a `TrainSpec`. Any
+problem is one `ConfigError` naming the key path as written (`learner.options.lr`), raised before
+anything is built or written.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from swarmgnn.algos import LEARNER_CONFIGS, LEARNERS, uses_q_network
+from swarmgnn.algos import LEARNERS
+from swarmgnn.core.components import LearnerConfig, ModelConfig
+from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.core.options import build_options, options_dict
-from swarmgnn.envs import TASKS
-from swarmgnn.models import MODELS, model_config
-from swarmgnn.models.actor_critic import ACTOR_CRITIC, actor_critic_config
+from swarmgnn.core.registry import Registry
+from swarmgnn.envs import TASKS, TaskSpec, task_spec
+from swarmgnn.models import MODELS
+
+DEVICES = ("cpu", "cuda")
+# Default model of each kind of network a learner trains.
+DEFAULT_MODEL = {"q_network": "gat_q", "actor_critic": "actor_critic"}
 
 
 @dataclass
-class TaskSpec:
-    """Which task, how many robots and environments, the graph, and the scenario's own options."""
+class ModelSpec(Config):
+    """`model:`: a registered model by name, with its typed options."""
 
-    name: str = "go_to_position"
-    n_agents: int = 5
-    num_envs: int = 32
-    max_steps: int = 100
-    topology: str = "full"
-    comm_range: float = 0.5
-    landmark_range: float | None = None
-    agent_id_feature: bool = False
-    options: dict = field(default_factory=dict)
+    name: str = setting("gat_q", "the registered model (swarmgnn list models)")
+    options: ModelConfig | None = setting(None, "the model's settings (swarmgnn list MODEL)")
 
-    def make_kwargs(self, **overrides: Any) -> dict[str, Any]:
-        """Keyword arguments for `make_task`, with `overrides` (e.g. another team size)."""
-        kwargs = {
-            "n_agents": self.n_agents,
-            "num_envs": self.num_envs,
-            "max_steps": self.max_steps,
-            "topology": self.topology,
-            "comm_range": self.comm_range,
-            "landmark_range": self.landmark_range,
-            "agent_id_feature": self.agent_id_feature,
-            **self.options,
-        }
-        kwargs.update(overrides)
-        return kwargs
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "options": self.options.to_dict() if self.options is not None else {}}
 
 
 @dataclass
-class ComponentSpec:
-    """A registered component by name, with its options."""
+class LearnerSpec(Config):
+    """`learner:`: a registered learner by name, with its typed options."""
 
-    name: str
-    options: dict = field(default_factory=dict)
+    name: str = setting("dqn", "the registered learner (swarmgnn list learners)")
+    options: LearnerConfig | None = setting(None, "the learner's settings (swarmgnn list LEARNER)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "options": self.options.to_dict() if self.options is not None else {}}
 
 
 @dataclass
-class TrainSpec:
+class TrainSpec(Config):
     """How long to train and how often to log, checkpoint and validate.
 
     With `validate_every` > 0 the greedy policy is scored every that many transitions on
@@ -63,40 +61,38 @@ class TrainSpec:
     best score so far is kept in `checkpoints/best.pt`.
     """
 
-    total_transitions: int = 300_000
-    log_every: int = 3200
-    checkpoint_every: int = 50_000
-    validate_every: int = 0
-    validate_episodes: int = 32
-    init_from: str | None = None  # a run folder or checkpoint whose policy weights start this run (e.g. BC -> PPO)
+    total_transitions: int = setting(300_000, "environment transitions to train for", ge=1, le=10**13)
+    log_every: int = setting(3200, "transitions between rows of metrics.csv", ge=1)
+    checkpoint_every: int = setting(50_000, "transitions between checkpoints/last.pt writes", ge=1)
+    validate_every: int = setting(0, "transitions between greedy validations (0: none)", ge=0)
+    validate_episodes: int = setting(32, "episodes of each validation (run as one batch)", ge=1, le=100_000)
+    init_from: str | None = setting(
+        None, "run folder or checkpoint whose policy weights start this run (e.g. BC -> PPO)"
+    )
 
 
 @dataclass
-class ExperimentConfig:
-    name: str = "run"
-    seed: int = 0
-    device: str = "cpu"
-    threads: int = 1
-    task: TaskSpec = field(default_factory=TaskSpec)
-    model: ComponentSpec = field(default_factory=lambda: ComponentSpec("gat_q"))
-    learner: ComponentSpec = field(default_factory=lambda: ComponentSpec("dqn"))
-    train: TrainSpec = field(default_factory=TrainSpec)
+class ExperimentConfig(Config):
+    """A whole experiment: seeds and device, then the task, model, learner and training settings."""
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "seed": self.seed,
-            "device": self.device,
-            "threads": self.threads,
-            "task": options_dict(self.task),
-            "model": options_dict(self.model),
-            "learner": options_dict(self.learner),
-            "train": options_dict(self.train),
-        }
+    name: str = setting("run", "the run's name (default run folder runs/NAME-seedS)")
+    seed: int = setting(0, "seed of everything random", ge=0, le=2**32 - 1)
+    device: str = setting("cpu", "torch device", choices=DEVICES)
+    threads: int = setting(1, "torch threads (1 is fastest for small batches on the CPU)", ge=1, le=256)
+    task: TaskSpec = setting(TaskSpec(), "the task: name, sizes, graph, options")
+    model: ModelSpec = setting(ModelSpec(), "the model: name, options")
+    learner: LearnerSpec = setting(LearnerSpec(), "the learner: name, options")
+    train: TrainSpec = setting(TrainSpec(), "how long to train; logging, checkpoints, validation")
 
+    @property
+    def model_options(self) -> ModelConfig:
+        assert self.model.options is not None
+        return self.model.options
 
-TOP_LEVEL = ("name", "seed", "device", "threads", "task", "model", "learner", "train")
-DEVICES = ("cpu", "cuda")
+    @property
+    def learner_options(self) -> LearnerConfig:
+        assert self.learner.options is not None
+        return self.learner.options
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -112,86 +108,109 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             node = node.setdefault(key, {})
             if not isinstance(node, dict):
                 raise ConfigError(path, "sets a key inside a value that is not a mapping")
-        node[keys[-1]] = yaml.safe_load(raw)
+        try:
+            node[keys[-1]] = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ConfigError(path, f"the value {raw!r} is not valid YAML") from None
     return nested
 
 
-def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+def merge(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    """`base` with `extra` laid over it, mappings merged key by key."""
     out = dict(base)
     for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
             out[key] = merge(out[key], value)
         else:
             out[key] = value
     return out
 
 
-def config_from_dict(raw: dict[str, Any]) -> ExperimentConfig:
-    """Validate a raw config mapping: every key known, every type right, every name registered."""
-    if not isinstance(raw, dict):
-        raise ConfigError("config", "must be a mapping")
+def config_from_dict(raw: Any) -> ExperimentConfig:
+    """The checked `ExperimentConfig` of a raw mapping (a YAML file with its overrides merged)."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError("config", f"must be a mapping of sections, got {type(raw).__name__}")
+    raw = dict(raw)
+    top = {k: raw.pop(k) for k in ("name", "seed", "device", "threads") if k in raw}
+    sections = ("task", "model", "learner", "train")
     for key in raw:
-        if key not in TOP_LEVEL:
-            raise ConfigError(key, f"unknown key; allowed: {', '.join(TOP_LEVEL)}")
-    top = build_options(
+        if key not in sections:
+            allowed = ", ".join(("name", "seed", "device", "threads", *sections))
+            raise ConfigError(key, f"unknown key; allowed: {allowed}")
+    learner = _component(LEARNERS, raw.get("learner"), "learner", default="dqn")
+    network = learner.options.network  # type: ignore[union-attr]
+    model = _component(MODELS, raw.get("model"), "model", default=DEFAULT_MODEL[network])
+    task = task_spec(raw.get("task"), "task")
+    train = parse_config(TrainSpec, raw.get("train"), "train")
+    config = parse_config(
         ExperimentConfig,
-        {k: raw[k] for k in ("name", "seed", "device", "threads") if k in raw},
-        prefix="config",
+        {**top, "task": task, "model": ModelSpec(model.name, model.options), "learner": learner, "train": train},
+        "",
     )
-    top.task = build_options(TaskSpec, raw.get("task", {}), prefix="task")
-    top.learner = build_options(ComponentSpec, raw.get("learner", {"name": "dqn"}), prefix="learner")
-    LEARNERS.get(top.learner.name, field="learner.name")
-    default_model = "gat_q" if uses_q_network(top.learner.name) else ACTOR_CRITIC
-    top.model = build_options(ComponentSpec, raw.get("model", {"name": default_model}), prefix="model")
-    top.train = build_options(TrainSpec, raw.get("train", {}), prefix="train")
-
-    TASKS.get(top.task.name, field="task.name")
-    network_config(top)
-    learner_options(top).validate()
-    if top.device not in DEVICES:
-        raise ConfigError("device", f"unknown {top.device!r}; allowed: {', '.join(DEVICES)}")
-    checks = [
-        ("task.n_agents", top.task.n_agents, 1),
-        ("task.num_envs", top.task.num_envs, 1),
-        ("task.max_steps", top.task.max_steps, 1),
-        ("threads", top.threads, 1),
-        ("train.total_transitions", top.train.total_transitions, 1),
-        ("train.log_every", top.train.log_every, 1),
-        ("train.checkpoint_every", top.train.checkpoint_every, 1),
-        ("train.validate_every", top.train.validate_every, 0),
-        ("train.validate_episodes", top.train.validate_episodes, 1),
-    ]
-    for name, value, low in checks:
-        if value < low:
-            raise ConfigError(name, f"must be >= {low}, got {value}")
-    return top
+    check_combination(config)
+    return config
 
 
-def network_config(config: ExperimentConfig) -> Any:
-    """The validated options of the learner's network: a Q-model's config for Q-learners (DQN),
-    an `ActorCriticConfig` (model name `actor_critic`) for every other learner."""
-    if uses_q_network(config.learner.name):
-        if config.model.name == ACTOR_CRITIC:
+def _component(registry: Registry[Any], raw: Any, path: str, default: str) -> Any:
+    """`{name, options}` of `path` -> a spec whose options are the named entry's config instance."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ConfigError(path, f"expected a mapping with name and options, got {raw!r}")
+    for key in raw:
+        if key not in ("name", "options"):
+            raise ConfigError(f"{path}.{key}", "unknown key; allowed: name, options")
+    name = raw.get("name", default)
+    config_class = registry.get(name, field=f"{path}.name")
+    options = parse_config(config_class, raw.get("options"), f"{path}.options")
+    return LearnerSpec(name, options) if registry is LEARNERS else ModelSpec(name, options)
+
+
+def check_combination(config: ExperimentConfig) -> None:
+    """The learner, the model and the task must fit together; the learner's expert must exist."""
+    from swarmgnn.experts import EXPERTS
+
+    learner, model = config.learner_options, config.model_options
+    if model.network != learner.network:
+        fitting = [n for n in MODELS.names() if MODELS.get(n).network == learner.network]
+        raise ConfigError(
+            "model.name",
+            f"learner {config.learner.name} trains {learner.network} models; allowed: {', '.join(fitting)}",
+        )
+    action_type = TASKS.get(config.task.name).action_type
+    if action_type not in model.action_types:
+        fitting = [n for n in MODELS.names() if action_type in MODELS.get(n).action_types]
+        raise ConfigError(
+            "model.name", f"task {config.task.name} has {action_type} actions; allowed: {', '.join(fitting)}"
+        )
+    for field in learner.expert_fields:
+        expert = getattr(learner, field)
+        if expert is not None and expert not in EXPERTS:
             raise ConfigError(
-                "model.name", f"learner {config.learner.name} needs a Q-network; allowed: {', '.join(MODELS.names())}"
+                f"learner.options.{field}", f"unknown expert {expert!r}; allowed: {', '.join(EXPERTS.names())}"
             )
-        MODELS.get(config.model.name, field="model.name")
-        return model_config(config.model.name, config.model.options)
-    if config.model.name != ACTOR_CRITIC:
-        raise ConfigError("model.name", f"learner {config.learner.name} trains a policy; allowed: {ACTOR_CRITIC}")
-    return actor_critic_config(config.model.options)
+    if learner.needs_expert and learner.expert_name() is None:
+        raise ConfigError(
+            f"learner.options.{learner.expert_fields[0]}",
+            f"learner {config.learner.name} needs an expert; allowed: {', '.join(EXPERTS.names())}",
+        )
 
 
-def learner_options(config: ExperimentConfig) -> Any:
-    return build_options(LEARNER_CONFIGS[config.learner.name], config.learner.options, prefix="learner.options")
+def read_yaml(path: Path, field: str) -> Any:
+    """The YAML document in `path`; a missing or unreadable file is a one-line `ConfigError` naming `field`."""
+    if not path.is_file():
+        raise ConfigError(field, f"no such file {str(path)!r}")
+    try:
+        return yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError, OSError) as err:
+        raise ConfigError(field, f"{path} is not readable YAML ({str(err).splitlines()[0]})") from None
 
 
 def load_config(path: str | Path, overrides: list[str] | None = None) -> ExperimentConfig:
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("--config", f"no such file {str(path)!r}")
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise ConfigError("--config", f"{path} is not valid YAML ({str(err).splitlines()[0]})") from None
+    """The config in YAML file `path` with `key.path=value` overrides."""
+    raw = read_yaml(Path(path), "--config")
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ConfigError("--config", f"{path} must hold a mapping of sections, got a {type(raw).__name__}")
     return config_from_dict(merge(raw, parse_overrides(overrides or [])))

@@ -12,7 +12,6 @@ from torch import Tensor, nn
 
 from swarmgnn.core.env import Observation, TeamEnv
 from swarmgnn.core.errors import RunError
-from swarmgnn.core.options import options_dict
 from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint
 from swarmgnn.experiment.config import ExperimentConfig
@@ -104,7 +103,7 @@ def evaluate(
     torch.set_num_threads(config.threads)
     results: dict[str, Any] = {
         "task": config.task.name,
-        "task_spec": options_dict(config.task),
+        "task_spec": config.task.to_dict(),
         "episodes": episodes,
         "seed": seed,
         "sizes": {},

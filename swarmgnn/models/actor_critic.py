@@ -18,36 +18,54 @@ backbone with the actor's spec) or a backbone spec of its own (`{backbone: gnn, 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor, nn
 from torch.distributions import Distribution
 
+from swarmgnn.core.components import ModelConfig
+from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.core.options import build_options
-from swarmgnn.core.spaces import ActionSpace
+from swarmgnn.core.spaces import ACTION_TYPES, ActionSpace
+from swarmgnn.models.backbones import BACKBONES, backbone_spec, parse_backbone_spec
+from swarmgnn.models.gnn import GNNConfig
 from swarmgnn.models.heads import (
     HeadConfig,
     PooledValueHead,
     TeamContextValueHead,
     ValueHead,
     build_head,
-    head_config,
 )
-from swarmgnn.models.mlp import check_widths
 
 CRITIC_MODES = ("ippo", "mappo", "mappo_team")
 ACTOR_CRITIC = "actor_critic"  # the model name configs give for this network
+SHARED = "shared"  # `critic: shared`: the critic reads the actor's embeddings
 
-BackboneFactory = Callable[[str, int, int, dict[str, Any]], nn.Module]
+
+def _parse_actor(raw: Any, path: str) -> Config:
+    if isinstance(raw, Mapping) and not isinstance(raw.get("backbone"), str):
+        raise ConfigError(f"{path}.backbone", f"must name a backbone; allowed: {', '.join(BACKBONES.names())}")
+    return parse_backbone_spec(raw, path)
+
+
+def _parse_critic(raw: Any, path: str) -> Config | str | None:
+    if raw is None or raw == SHARED:
+        return raw
+    if isinstance(raw, str):
+        raise ConfigError(path, f"allowed: {SHARED!r}, null or a backbone spec; got {raw!r}")
+    return _parse_actor(raw, path)
+
+
+def _dump_critic(value: Config | str | None) -> Any:
+    return backbone_spec(value) if isinstance(value, Config) else value
 
 
 @dataclass
-class ActorCriticConfig:
+class ActorCriticConfig(ModelConfig):
     """Options of the `actor_critic` model.
 
     - `actor`: backbone spec, `{backbone: <name>, **its options}` (e.g. `{backbone: gnn, conv: gat,
@@ -58,43 +76,31 @@ class ActorCriticConfig:
     - `value_hidden`: widths of the value MLP after the critic's embeddings.
     """
 
-    actor: dict = field(default_factory=lambda: {"backbone": "gnn"})
-    critic: dict | str | None = None
-    critic_mode: str = "ippo"
-    head: dict = field(default_factory=dict)
-    value_hidden: tuple[int, ...] = (64,)
+    name: ClassVar[str] = ACTOR_CRITIC
+    description: ClassVar[str] = "backbone + action head + critic (IPPO/MAPPO); the model of ppo, bc and dagger"
+    network: ClassVar[str] = "actor_critic"
+    action_types: ClassVar[tuple[str, ...]] = ACTION_TYPES
 
-    def validate(self, prefix: str = "model.options", check_backbones: bool = True) -> None:
-        """ConfigError for a bad value; `check_backbones` also validates the backbone specs' options."""
-        if self.critic_mode not in CRITIC_MODES:
-            raise ConfigError(
-                f"{prefix}.critic_mode", f"unknown {self.critic_mode!r}; allowed: {', '.join(CRITIC_MODES)}"
-            )
-        if isinstance(self.critic, str) and self.critic != "shared":
-            raise ConfigError(f"{prefix}.critic", f"allowed: 'shared', null or a backbone spec; got {self.critic!r}")
-        for name, spec in (("actor", self.actor), ("critic", self.critic)):
-            if not isinstance(spec, dict):
-                continue
-            if not isinstance(spec.get("backbone"), str):
-                raise ConfigError(f"{prefix}.{name}.backbone", "must name a backbone (e.g. gnn, graphnet, mlp)")
-            if not check_backbones:
-                continue
-            from swarmgnn.models import backbone_config  # imported late: the package imports this module's users
-
-            backbone_config(spec["backbone"], {k: v for k, v in spec.items() if k != "backbone"}, f"{prefix}.{name}")
-        check_widths(self.value_hidden, f"{prefix}.value_hidden", allow_empty=True)
-        head_config(self.head, f"{prefix}.head")
-
-
-def actor_critic_config(options: dict[str, Any] | ActorCriticConfig, check_backbones: bool = True) -> ActorCriticConfig:
-    """A validated `ActorCriticConfig` from a mapping (errors name `model.options.<field>`)."""
-    config = (
-        options
-        if isinstance(options, ActorCriticConfig)
-        else build_options(ActorCriticConfig, options, prefix="model.options")
+    actor: Config = setting(
+        GNNConfig(), "backbone spec {backbone: NAME, ...its settings}", parse=_parse_actor, dump=backbone_spec
     )
-    config.validate(check_backbones=check_backbones)
-    return config
+    critic: Config | str | None = setting(
+        None,
+        "'shared' (the actor's embeddings), null (the actor's spec, own weights) or a backbone spec",
+        parse=_parse_critic,
+        dump=_dump_critic,
+    )
+    critic_mode: str = setting("ippo", "ippo, mappo (agent-specific global state) or mappo_team", choices=CRITIC_MODES)
+    head: HeadConfig = setting(HeadConfig(), "the action head's settings")
+    value_hidden: tuple[int, ...] = setting((64,), "widths of the value MLP after the critic's embeddings", ge=1)
+
+    def build(self, node_dim: int, edge_dim: int, action_space: ActionSpace) -> nn.Module:
+        return build_actor_critic(action_space, node_dim, edge_dim, self)
+
+
+def actor_critic_config(options: Mapping[str, Any] | ActorCriticConfig | None) -> ActorCriticConfig:
+    """A checked `ActorCriticConfig` from a mapping (errors name `model.options.<field>`)."""
+    return parse_config(ActorCriticConfig, options, "model.options")
 
 
 class ActorCritic(nn.Module):
@@ -116,7 +122,7 @@ class ActorCritic(nn.Module):
         actor_backbone: nn.Module,
         critic_backbone: nn.Module | None = None,
         critic_mode: str = "ippo",
-        head: HeadConfig | dict | None = None,
+        head: HeadConfig | Mapping[str, Any] | None = None,
         value_hidden: tuple[int, ...] = (64,),
         edge_dim: int = 0,
     ) -> None:
@@ -186,33 +192,19 @@ class ActorCritic(nn.Module):
             return self.act(graph, deterministic=True)
 
 
-def _backbone(
-    spec: dict[str, Any], node_dim: int, edge_dim: int, factory: BackboneFactory | None, prefix: str
-) -> nn.Module:
-    spec = dict(spec)
-    name = spec.pop("backbone")
-    if factory is not None:
-        return factory(name, node_dim, edge_dim, spec)
-    from swarmgnn.models import build_backbone  # the registry lives in the package; imported late, no cycle
-
-    return build_backbone(name, node_dim, edge_dim, spec, prefix=prefix)
-
-
 def build_actor_critic(
     action_space: ActionSpace,
     node_dim: int,
     edge_dim: int,
-    options: dict[str, Any] | ActorCriticConfig,
-    backbone_factory: BackboneFactory | None = None,
+    options: Mapping[str, Any] | ActorCriticConfig | None,
 ) -> ActorCritic:
-    """Build an `ActorCritic` from options (see `ActorCriticConfig`); backbones come from
-    `swarmgnn.models.build_backbone(name, node_dim, edge_dim, options)` unless a factory is given."""
-    config = actor_critic_config(options, check_backbones=backbone_factory is None)
-    actor = _backbone(config.actor, node_dim, edge_dim, backbone_factory, "model.options.actor")
+    """Build an `ActorCritic` from options (see `ActorCriticConfig`); backbones come from their configs."""
+    config = actor_critic_config(options)
+    actor = config.actor.build(node_dim, edge_dim)
     critic = None
-    if config.critic != "shared":
-        spec = config.critic if isinstance(config.critic, dict) else config.actor
-        critic = _backbone(spec, node_dim, edge_dim, backbone_factory, "model.options.critic")
+    if config.critic != SHARED:
+        spec = config.critic if isinstance(config.critic, Config) else config.actor
+        critic = spec.build(node_dim, edge_dim)
     return ActorCritic(
         action_space,
         actor,

@@ -11,17 +11,20 @@ plain per-robot function and runs with any team size.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from torch import Tensor, nn
 
+from swarmgnn.core.components import BackboneConfig
+from swarmgnn.core.config import setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.models.mlp import activation, check_widths, make_mlp
+from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 
 @dataclass
-class DelayedFilterConfig:
+class DelayedFilterConfig(BackboneConfig):
     """Options of the `delayed_filter` backbone.
 
     - `level_features`: F, the width of one level; K = node_dim / F.
@@ -30,10 +33,16 @@ class DelayedFilterConfig:
     - `activation`: after the filter and each hidden layer.
     """
 
-    level_features: int = 6
-    filter_width: int = 32
-    hidden: tuple[int, ...] = (32,)
-    activation: str = "tanh"
+    name: ClassVar[str] = "delayed_filter"
+    description: ClassVar[str] = "CoRL'19 per-robot filter: one tap per delayed level, then tanh layers"
+
+    level_features: int = setting(6, "F, the width of one delayed level (K = node features / F)", ge=1)
+    filter_width: int = setting(32, "outputs of the filter taps", ge=1)
+    hidden: tuple[int, ...] = setting((32,), "widths of the layers after the filter", ge=1)
+    activation: str = setting("tanh", "after the filter and each hidden layer", choices=ACTIVATION_NAMES)
+
+    def build(self, node_dim: int, edge_dim: int) -> nn.Module:
+        return DelayedFilter(node_dim, edge_dim, self)
 
 
 class DelayedFilter(nn.Module):
@@ -48,13 +57,8 @@ class DelayedFilter(nn.Module):
     def __init__(self, node_dim: int, edge_dim: int, config: DelayedFilterConfig) -> None:
         super().__init__()
         f = config.level_features
-        if f < 1 or node_dim % f:
-            raise ConfigError(
-                "model.level_features", f"must be >= 1 and divide the node features ({node_dim}); got {f}"
-            )
-        if config.filter_width < 1:
-            raise ConfigError("model.filter_width", f"must be >= 1, got {config.filter_width}")
-        check_widths(config.hidden, "model.hidden", allow_empty=True)
+        if node_dim % f:
+            raise ConfigError("model.level_features", f"must divide the node features ({node_dim}); got {f}")
         act = activation(config.activation)
         self.config = config
         self.levels = node_dim // f

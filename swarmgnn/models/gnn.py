@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor, nn
 from torch_geometric.nn import GATConv, GATv2Conv, GCNConv, GraphConv, TransformerConv
 from torch_geometric.utils import add_self_loops, remove_self_loops
 
-from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.components import BackboneConfig
+from swarmgnn.core.config import setting
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.models.mlp import activation, check_widths, make_mlp
+from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 CONVS = ("gcn", "graphconv", "gat", "gatv2", "transformer")
 ATTENTION = ("gat", "gatv2", "transformer")  # take `heads` and `edge_attr` (edge_dim)
@@ -19,7 +21,7 @@ AGGRS = ("add", "mean", "max")
 
 
 @dataclass
-class GNNConfig:
+class GNNConfig(BackboneConfig):
     """Options of the `gnn` backbone.
 
     - `conv`: "gcn" (`GCNConv`), "graphconv" (`GraphConv`), "gat" (`GATConv`), "gatv2"
@@ -47,34 +49,25 @@ class GNNConfig:
     or `residual` reaches it (the defaults do for every conv).
     """
 
-    conv: str = "gat"
-    hidden: tuple[int, ...] = (32, 32, 32)
-    head: tuple[int, ...] = ()
-    activation: str = "relu"
-    aggr: str = "add"
-    heads: int = 1
-    edge_features: bool = True
-    self_loops: bool = True
-    residual: bool = True
+    name: ClassVar[str] = "gnn"
+    description: ClassVar[str] = "stack of PyG convolutions (gcn, graphconv, gat, gatv2, transformer) + optional MLP"
+    presets: ClassVar[dict[str, dict[str, Any]]] = {
+        # The CNN-vs-GNN comparison's best: 3 TransformerConv layers of 32, then a 2-layer MLP head.
+        "transformer_mlp": {"conv": "transformer", "hidden": [32, 32, 32], "head": [32, 32]},
+    }
 
-    def validate(self, prefix: str = "model") -> None:
-        """ConfigError naming `prefix.field` for a bad value."""
-        if self.conv not in CONVS:
-            raise ConfigError(f"{prefix}.conv", f"unknown {self.conv!r}; allowed: {', '.join(CONVS)}")
-        if self.aggr not in AGGRS:
-            raise ConfigError(f"{prefix}.aggr", f"unknown {self.aggr!r}; allowed: {', '.join(AGGRS)}")
-        if self.heads < 1:
-            raise ConfigError(f"{prefix}.heads", f"must be >= 1, got {self.heads}")
-        check_widths(self.hidden, f"{prefix}.hidden")
-        check_widths(self.head, f"{prefix}.head", allow_empty=True)
-        activation(self.activation, f"{prefix}.activation")
+    conv: str = setting("gat", "graph convolution of every layer", choices=CONVS)
+    hidden: tuple[int, ...] = setting((32, 32, 32), "output width of each convolution", ge=1, min_len=1)
+    head: tuple[int, ...] = setting((), "widths of the MLP after the convolutions (empty: none)", ge=1)
+    activation: str = setting("relu", "activation after each layer", choices=ACTIVATION_NAMES)
+    aggr: str = setting("add", "neighbourhood aggregation of graphconv", choices=AGGRS)
+    heads: int = setting(1, "attention heads of gat, gatv2 and transformer (averaged)", ge=1, le=64)
+    edge_features: bool = setting(True, "use the edge features (attention input, or a learned edge weight)")
+    self_loops: bool = setting(True, "each node is its own neighbour (gcn, gat, gatv2)")
+    residual: bool = setting(True, "linear map of each node's own input added to every layer's output")
 
-
-PRESETS: dict[str, dict[str, object]] = {
-    "default": {},
-    # The CNN-vs-GNN comparison's best: 3 TransformerConv layers of 32, then a 2-layer MLP head.
-    "transformer_mlp": {"conv": "transformer", "hidden": [32, 32, 32], "head": [32, 32]},
-}
+    def build(self, node_dim: int, edge_dim: int) -> nn.Module:
+        return GNNBackbone(node_dim, edge_dim, self)
 
 
 def _conv(config: GNNConfig, in_dim: int, out_dim: int, edge_dim: int) -> nn.Module:
@@ -115,7 +108,6 @@ class GNNBackbone(nn.Module):
 
     def __init__(self, node_dim: int, edge_dim: int, config: GNNConfig) -> None:
         super().__init__()
-        config.validate()
         act = activation(config.activation)
         self.config = config
         self.convs = nn.ModuleList()

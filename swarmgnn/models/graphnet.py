@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor, nn
 from torch_geometric.utils import scatter
 
-from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.components import BackboneConfig
+from swarmgnn.core.config import setting
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.models.mlp import activation, make_mlp
+from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 CORES = ("mlp", "linear")
 AGGRS = ("mean", "sum", "max")
 
 
 @dataclass
-class GraphNetConfig:
+class GraphNetConfig(BackboneConfig):
     """Options of the `graphnet` backbone.
 
     - `core`: "mlp" (GN-MLP: edge update `MLP([edge, sender, receiver])`, aggregation `aggr`,
@@ -35,26 +37,22 @@ class GraphNetConfig:
       passes almost nothing from a neighbour at the start of training.
     """
 
-    core: str = "mlp"
-    latent: int = 16
-    mlp_layers: int = 3
-    steps: int = 2
-    aggr: str = "mean"
-    out_dim: int = 16
-    activation: str = "relu"
-    edge_features: bool = True
-    layer_norm: bool = True
+    name: ClassVar[str] = "graphnet"
+    description: ClassVar[str] = "encode-process-decode Graph Network, GN-MLP or GN-Linear core applied K times"
+    presets: ClassVar[dict[str, dict[str, Any]]] = {"gn_linear": {"core": "linear"}}
 
-    def validate(self, prefix: str = "model") -> None:
-        """ConfigError naming `prefix.field` for a bad value."""
-        if self.core not in CORES:
-            raise ConfigError(f"{prefix}.core", f"unknown {self.core!r}; allowed: {', '.join(CORES)}")
-        if self.aggr not in AGGRS:
-            raise ConfigError(f"{prefix}.aggr", f"unknown {self.aggr!r}; allowed: {', '.join(AGGRS)}")
-        for name in ("latent", "mlp_layers", "steps", "out_dim"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{prefix}.{name}", f"must be >= 1, got {getattr(self, name)}")
-        activation(self.activation, f"{prefix}.activation")
+    core: str = setting("mlp", "core block: mlp (GN-MLP) or linear (GN-Linear)", choices=CORES)
+    latent: int = setting(16, "width of node and edge latents", ge=1)
+    mlp_layers: int = setting(3, "Linear layers in every MLP", ge=1, le=64)
+    steps: int = setting(2, "K, applications of the core (hops seen)", ge=1, le=256)
+    aggr: str = setting("mean", "aggregation over incoming edges (GN-MLP)", choices=AGGRS)
+    out_dim: int = setting(16, "width of the output layer", ge=1)
+    activation: str = setting("relu", "activation of the MLPs", choices=ACTIVATION_NAMES)
+    edge_features: bool = setting(True, "encode edge_attr into the initial edge latents (GN-MLP)")
+    layer_norm: bool = setting(True, "LayerNorm after the encoders and the core's MLPs")
+
+    def build(self, node_dim: int, edge_dim: int) -> nn.Module:
+        return GraphNet(node_dim, edge_dim, self)
 
 
 class GraphNet(nn.Module):
@@ -71,7 +69,6 @@ class GraphNet(nn.Module):
 
     def __init__(self, node_dim: int, edge_dim: int, config: GraphNetConfig) -> None:
         super().__init__()
-        config.validate()
         act = activation(config.activation)
         self.config = config
         widths = (config.latent,) * config.mlp_layers

@@ -29,9 +29,9 @@ import torch
 from torch import Tensor, nn
 from torch.distributions import Categorical, Distribution, Independent, Normal, constraints
 
+from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.core.options import build_options
 from swarmgnn.core.spaces import (
     ActionSpace,
     ContinuousActions,
@@ -39,13 +39,13 @@ from swarmgnn.core.spaces import (
     EdgeChoiceActions,
     MultiDiscreteActions,
 )
-from swarmgnn.models.mlp import activation, check_widths, make_mlp
+from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 _SCALAR = torch.Size()  # the default sample shape: one sample
 
 
 @dataclass
-class HeadConfig:
+class HeadConfig(Config):
     """Options of an action head (and of the value heads).
 
     - `hidden`: widths of an MLP applied before the output layer (empty: the output layer only).
@@ -56,25 +56,21 @@ class HeadConfig:
     - `min_log_std`, `max_log_std`: clamp of the learned log-std.
     """
 
-    hidden: tuple[int, ...] = ()
-    activation: str = "relu"
-    log_std_init: float = -0.5
-    squash: bool = False
-    min_log_std: float = -5.0
-    max_log_std: float = 2.0
+    hidden: tuple[int, ...] = setting((), "widths of the MLP before the output layer (empty: none)", ge=1)
+    activation: str = setting("relu", "activation of that MLP", choices=ACTIVATION_NAMES)
+    log_std_init: float = setting(-0.5, "initial log standard deviation of the Gaussian heads")
+    squash: bool = setting(False, "tanh-squashed Gaussian instead of a Gaussian with a tanh-bounded mean")
+    min_log_std: float = setting(-5.0, "lower clamp of the learned log-std")
+    max_log_std: float = setting(2.0, "upper clamp of the learned log-std")
 
-    def validate(self, prefix: str = "model.options.head") -> None:
-        check_widths(self.hidden, f"{prefix}.hidden", allow_empty=True)
-        activation(self.activation, f"{prefix}.activation")
+    def check(self, path: str) -> None:
         if not self.min_log_std <= self.log_std_init <= self.max_log_std:
-            raise ConfigError(f"{prefix}.log_std_init", "must lie in [min_log_std, max_log_std]")
+            raise ConfigError(f"{path}.log_std_init", "must lie in [min_log_std, max_log_std]")
 
 
 def head_config(options: dict | HeadConfig | None, prefix: str = "model.options.head") -> HeadConfig:
-    """A validated `HeadConfig` from a mapping (or one already built)."""
-    config = options if isinstance(options, HeadConfig) else build_options(HeadConfig, options or {}, prefix=prefix)
-    config.validate(prefix)
-    return config
+    """A checked `HeadConfig` from a mapping (or one already built)."""
+    return parse_config(HeadConfig, options, prefix)
 
 
 def _trunk(in_dim: int, config: HeadConfig) -> tuple[nn.Module, int]:

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from torch import Tensor, nn
 
+from swarmgnn.core.components import BackboneConfig
+from swarmgnn.core.config import setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 
@@ -17,6 +20,7 @@ ACTIVATIONS: dict[str, type[nn.Module]] = {
     "gelu": nn.GELU,
     "silu": nn.SiLU,
 }
+ACTIVATION_NAMES = tuple(ACTIVATIONS)
 
 
 def activation(name: str, field: str = "model.activation") -> type[nn.Module]:
@@ -24,13 +28,6 @@ def activation(name: str, field: str = "model.activation") -> type[nn.Module]:
     if name not in ACTIVATIONS:
         raise ConfigError(field, f"unknown {name!r}; allowed: {', '.join(ACTIVATIONS)}")
     return ACTIVATIONS[name]
-
-
-def check_widths(widths: tuple[int, ...], field: str, allow_empty: bool = False) -> None:
-    """Raise ConfigError naming `field` unless `widths` are integers >= 1 (and not empty unless allowed)."""
-    if (not widths and not allow_empty) or (widths and min(widths) < 1):
-        need = "all widths >= 1" if allow_empty else "at least one layer, all widths >= 1"
-        raise ConfigError(field, f"needs {need}; got {list(widths)}")
 
 
 def make_mlp(in_dim: int, widths: tuple[int, ...], act: type[nn.Module], last_activation: bool) -> nn.Sequential:
@@ -49,19 +46,17 @@ def make_mlp(in_dim: int, widths: tuple[int, ...], act: type[nn.Module], last_ac
 
 
 @dataclass
-class MLPConfig:
-    """Options of the `mlp` backbone.
+class MLPConfig(BackboneConfig):
+    """Options of the `mlp` backbone: Linear layers of widths `hidden`, each followed by `activation`."""
 
-    `hidden`: widths of the Linear layers (each followed by `activation`).
-    """
+    name: ClassVar[str] = "mlp"
+    description: ClassVar[str] = "per-robot MLP on its own features only (ignores edges)"
 
-    hidden: tuple[int, ...] = (32, 32)
-    activation: str = "relu"
+    hidden: tuple[int, ...] = setting((32, 32), "widths of the Linear layers", ge=1, min_len=1)
+    activation: str = setting("relu", "activation after each layer", choices=ACTIVATION_NAMES)
 
-    def validate(self, prefix: str = "model") -> None:
-        """ConfigError naming `prefix.field` for a bad value."""
-        check_widths(self.hidden, f"{prefix}.hidden")
-        activation(self.activation, f"{prefix}.activation")
+    def build(self, node_dim: int, edge_dim: int) -> nn.Module:
+        return MLPBackbone(node_dim, edge_dim, self)
 
 
 class MLPBackbone(nn.Module):
@@ -75,7 +70,6 @@ class MLPBackbone(nn.Module):
 
     def __init__(self, node_dim: int, edge_dim: int, config: MLPConfig) -> None:
         super().__init__()
-        config.validate()
         self.config = config
         self.mlp = make_mlp(node_dim, config.hidden, activation(config.activation), last_activation=True)
         self.out_dim = config.hidden[-1]

@@ -8,12 +8,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from torch import Tensor, nn
 
+from swarmgnn.core.components import ModelConfig
+from swarmgnn.core.config import Config, setting
+from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.core.spaces import ActionSpace, DiscreteActions
+from swarmgnn.models.backbones import backbone_spec, parse_backbone_spec
 from swarmgnn.models.gnn import GNNBackbone, GNNConfig
+from swarmgnn.models.mlp import ACTIVATION_NAMES
 
 
 class QNetwork(nn.Module):
@@ -36,7 +42,7 @@ class QNetwork(nn.Module):
 
 
 @dataclass
-class GATQNetConfig:
+class GATQNetConfig(ModelConfig):
     """Options of `gat_q` (kept as the first GAT Q-network named them; checkpoints record them).
 
     `hidden`: widths of the GAT layers; `head`: widths of the Linear layers before the
@@ -46,19 +52,49 @@ class GATQNetConfig:
     `residual` adds a root weight (a linear map of the node's own input) to every layer.
     """
 
-    hidden: tuple[int, ...] = (32, 32, 32)
-    head: tuple[int, ...] = (32,)
-    heads: int = 1
-    self_loops: bool = True
-    edge_features: bool = True
-    residual: bool = True
-    activation: str = "relu"
+    name: ClassVar[str] = "gat_q"
+    description: ClassVar[str] = "3 GATConv layers (hidden 32) + Linear 32 + Linear -> Q-values per robot"
+    presets: ClassVar[dict[str, dict[str, Any]]] = {
+        "thesis": {"self_loops": False, "edge_features": False, "residual": False},
+    }
+
+    hidden: tuple[int, ...] = setting((32, 32, 32), "widths of the GAT layers", ge=1, min_len=1)
+    head: tuple[int, ...] = setting((32,), "widths of the Linear layers before the Q-values", ge=1)
+    heads: int = setting(1, "attention heads (averaged)", ge=1, le=64)
+    self_loops: bool = setting(True, "each node is its own neighbour")
+    edge_features: bool = setting(True, "attention reads the edge features")
+    residual: bool = setting(True, "root weight on every layer")
+    activation: str = setting("relu", "activation after each layer", choices=ACTIVATION_NAMES)
+
+    def build(self, node_dim: int, edge_dim: int, action_space: ActionSpace) -> nn.Module:
+        return GATQNet(node_dim, edge_dim, _n_actions(action_space), self)
 
 
-GAT_Q_PRESETS: dict[str, dict[str, object]] = {
-    "default": {},
-    "thesis": {"self_loops": False, "edge_features": False, "residual": False},
-}
+@dataclass
+class GnnQConfig(ModelConfig):
+    """Options of `gnn_q`: `backbone` names a registered backbone; the other keys are its settings
+    (`{backbone: gnn, conv: transformer, hidden: [32, 32]}`)."""
+
+    name: ClassVar[str] = "gnn_q"
+    description: ClassVar[str] = "any registered backbone (option `backbone`, default gnn) + Linear -> Q-values"
+
+    backbone: Config = setting(GNNConfig(), "the backbone: its name under `backbone`, its settings beside it")
+
+    @classmethod
+    def parse_mapping(cls, raw: Any, path: str) -> GnnQConfig:
+        return cls(parse_backbone_spec(raw or {}, path))
+
+    def to_dict(self) -> dict[str, Any]:
+        return backbone_spec(self.backbone)
+
+    def build(self, node_dim: int, edge_dim: int, action_space: ActionSpace) -> nn.Module:
+        return QNetwork(self.backbone.build(node_dim, edge_dim), _n_actions(action_space))
+
+
+def _n_actions(action_space: ActionSpace) -> int:
+    if not isinstance(action_space, DiscreteActions):
+        raise ConfigError("model.name", f"Q-networks need discrete actions, the task has {action_space.kind}")
+    return action_space.n
 
 
 class GATQNet(QNetwork):

@@ -5,9 +5,14 @@ Pure torch, batched over B environments; no loop over robots or environments in 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
 import torch
 from torch import Tensor
 
+from swarmgnn.core.components import TaskConfig
+from swarmgnn.core.config import setting
 from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ContinuousActions
@@ -177,34 +182,36 @@ class PointFlockingEnv:
         return {"x": self.delay.restart(done, x), "pos": self.pos}
 
 
-def make_point_flocking(
-    num_envs: int,
-    n_agents: int,
-    device: str = "cpu",
-    seed: int = 0,
-    max_steps: int = 1000,
-    topology: str = "radius",
-    comm_range: float = 1.0,
-    landmark_range: float | None = None,
-    agent_id_feature: bool = False,
-    **options: object,
-) -> PointFlockingEnv:
-    """The registered task: `TaskSpec` fields (`comm_range` is the radius r) + `task.options`
-    (`levels`, `v_max`, `dt`, `accel_scale`, `speed_limit`, `collision_dist`)."""
-    if topology != "radius":
-        raise ConfigError("task.topology", f"point_flocking talks within comm_range; allowed: radius, got {topology!r}")
-    if landmark_range is not None or agent_id_feature:
-        raise ConfigError("task", "point_flocking has no landmarks and no robot-index feature")
-    allowed = ("levels", "v_max", "dt", "accel_scale", "speed_limit", "collision_dist")
-    for key in options:
-        if key not in allowed:
-            raise ConfigError(f"task.options.{key}", f"unknown option; allowed: {', '.join(allowed)}")
-    return PointFlockingEnv(
-        num_envs=num_envs,
-        n_agents=n_agents,
-        device=device,
-        seed=seed,
-        max_steps=max_steps,
-        comm_radius=comm_range,
-        **options,  # type: ignore[arg-type]
-    )
+@dataclass
+class PointFlockingTask(TaskConfig):
+    """`task.options` of `point_flocking`; the communication radius r is the common `comm_range`."""
+
+    name: ClassVar[str] = "point_flocking"
+    description: ClassVar[str] = "CoRL'19 point-mass flocking (pure torch): align velocities, delayed K-hop levels"
+    action_type: ClassVar[str] = "continuous"
+    spec_defaults: ClassVar[dict[str, Any]] = {"topology": "radius", "comm_range": 1.0, "max_steps": 1000}
+
+    levels: int = setting(3, "K, levels of delayed multi-hop aggregation", ge=1, le=64)
+    v_max: float = setting(3.0, "bound of the initial velocities (and of the speed with speed_limit)", gt=0)
+    dt: float = setting(0.01, "time step", gt=0)
+    accel_scale: float = setting(10.0, "acceleration of action 1", gt=0)
+    speed_limit: bool = setting(False, "cap the speed at v_max after every step")
+    collision_dist: float = setting(0.1, "robot pairs closer than this count as a collision", ge=0)
+
+    def check_task(self, spec: Any, path: str) -> None:
+        if spec.topology != "radius":
+            raise ConfigError(
+                f"{path}.topology", f"point_flocking talks within comm_range; allowed: radius, got {spec.topology!r}"
+            )
+        if spec.landmark_range is not None:
+            raise ConfigError(f"{path}.landmark_range", "point_flocking has no landmarks; allowed: null")
+        if spec.agent_id_feature:
+            raise ConfigError(f"{path}.agent_id_feature", "point_flocking has no robot-index feature; allowed: false")
+        if spec.n_agents < 3:
+            raise ConfigError(
+                f"{path}.n_agents", f"needs >= 3 robots (each starts with 2 neighbours), got {spec.n_agents}"
+            )
+
+    def build(self, spec: Any, device: str, seed: int) -> PointFlockingEnv:
+        # This config's fields are the env's keyword arguments of the same names.
+        return PointFlockingEnv(**spec.sizes(), device=device, seed=seed, comm_radius=spec.comm_range, **self.to_dict())

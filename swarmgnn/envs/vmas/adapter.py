@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 
 import torch
 import vmas
@@ -32,7 +32,9 @@ class VmasTeamEnv:
             (see `EntityGraphBuilder`); `knn_k` is k of the "knn" topology and
             `max_neighbours` caps each robot's robot neighbours (set them under
             `task.options` in a config).
-        scenario_kwargs: the scenario's own options (goal, rewards, ...).
+        scenario_kwargs: what `make_world` gets besides `n_agents`: the scenario's settings
+            (`{"options": GoToPositionOptions(...)}` for swarmgnn's scenarios, VMAS's keyword
+            settings for VMAS's own).
     """
 
     def __init__(
@@ -49,14 +51,8 @@ class VmasTeamEnv:
         agent_id_feature: bool = False,
         knn_k: int = 4,
         max_neighbours: int | None = None,
-        **scenario_kwargs: object,
+        scenario_kwargs: Mapping[str, object] | None = None,
     ) -> None:
-        if not isinstance(num_envs, int) or num_envs < 1:
-            raise ConfigError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
-        if not isinstance(n_agents, int) or n_agents < 1:
-            raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
-        if not isinstance(max_steps, int) or max_steps < 1:
-            raise ConfigError("max_steps", f"must be an integer >= 1, got {max_steps!r}")
         self.device = torch.device(device)
         # VMAS draws resets from one RNG state shared by all its environments; each adapter
         # keeps a state of its own so that, e.g., validation episodes do not reseed training.
@@ -70,10 +66,10 @@ class VmasTeamEnv:
                     continuous_actions=False,
                     seed=seed,
                     n_agents=n_agents,
-                    **scenario_kwargs,
+                    **dict(scenario_kwargs or {}),
                 )
-        except ValueError as err:
-            raise ConfigError("task", str(err)) from None
+        except (ValueError, TypeError) as err:  # VMAS's own scenarios check their keyword settings
+            raise ConfigError("task.options", str(err).splitlines()[0]) from None
         self.scenario = scenario
         self.num_envs = num_envs
         self.n_agents = n_agents

@@ -9,13 +9,18 @@ first robot's reward) and handed out per robot.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 from vmas.simulator.core import Agent, Landmark, Sphere, World
 from vmas.simulator.scenario import BaseScenario
 from vmas.simulator.utils import Color
+
+from swarmgnn.core.config import Config, parse_config, setting
+from swarmgnn.core.errors import ConfigError
 
 
 def grid_offsets(n: int, spacing: float, device: torch.device) -> Tensor:
@@ -31,41 +36,55 @@ def pairwise_distance(pos: Tensor) -> Tensor:
     return torch.cdist(pos, pos)
 
 
+@dataclass
+class GoToPositionOptions(Config):
+    """Settings of the go-to-position scenario (T1)."""
+
+    agent_radius: float = setting(0.05, "robot radius", gt=0)
+    dt: float = setting(0.1, "simulation time step", gt=0)
+    drag: float = setting(0.25, "velocity drag per step", ge=0, le=1)
+    u_range: float = setting(1.0, "force of a discrete push", gt=0)
+    grid_spacing: float = setting(0.15, "spacing of the start grid", gt=0)
+    spawn_range: float = setting(1.0, "start-grid centres are uniform in [-spawn_range, spawn_range]^2", ge=0)
+    goal: tuple[float, ...] = setting((-0.8, 0.8), "the goal position (x, y)", min_len=2)
+    goal_radius: float = setting(0.05, "a robot closer than this is on the goal", gt=0)
+    progress_weight: float = setting(10.0, "reward per unit of distance gained towards the goal")
+    goal_bonus: float = setting(50.0, "reward per step on the goal")
+    shared_reward: bool = setting(True, "every robot gets the team's summed reward")
+    collision_gap: float = setting(0.005, "robots whose surfaces are this close touch", ge=0)
+
+    def check(self, path: str) -> None:
+        if len(self.goal) != 2:
+            raise ConfigError(f"{path}.goal", f"needs 2 numbers (x, y), got {list(self.goal)}")
+
+
 class GoToPosition(BaseScenario):
     """T1: every robot drives to one goal.
 
     Per robot: `r_i = progress_weight * (d_i_prev - d_i) + goal_bonus * [d_i < goal_radius]`.
     With `shared_reward` (default) every robot gets the team sum.
+
+    Settings: `make_world(..., n_agents=N, options=GoToPositionOptions(...))`, or as keyword
+    arguments (`vmas.make_env(scenario=GoToPosition(), shared_reward=False, ...)`), read through
+    `options_class`.
     """
 
-    def _opt(self, kwargs: dict, name: str, default: object) -> object:
-        """Take one scenario option out of `kwargs`, remembering its name for error messages."""
-        self._known_options.append(name)
-        return kwargs.pop(name, default)
+    options_class: type[GoToPositionOptions] = GoToPositionOptions
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs: object) -> World:
-        self._known_options: list[str] = []
-        self.n_agents = int(self._opt(kwargs, "n_agents", 5))
-        if self.n_agents < 1:
-            raise ValueError(f"n_agents must be >= 1, got {self.n_agents}")
-        self.agent_radius = float(self._opt(kwargs, "agent_radius", 0.05))
-        self.dt = float(self._opt(kwargs, "dt", 0.1))
-        self.drag = float(self._opt(kwargs, "drag", 0.25))
-        self.u_range = float(self._opt(kwargs, "u_range", 1.0))
-        self.grid_spacing = float(self._opt(kwargs, "grid_spacing", 0.15))
-        self.spawn_range = float(self._opt(kwargs, "spawn_range", 1.0))
-        self.goal = tuple(self._opt(kwargs, "goal", (-0.8, 0.8)))
-        self.goal_radius = float(self._opt(kwargs, "goal_radius", 0.05))
-        self.progress_weight = float(self._opt(kwargs, "progress_weight", 10.0))
-        self.goal_bonus = float(self._opt(kwargs, "goal_bonus", 50.0))
-        self.shared_reward = bool(self._opt(kwargs, "shared_reward", True))
-        self.collision_gap = float(self._opt(kwargs, "collision_gap", 0.005))
-        self.read_task_kwargs(kwargs)
-        if kwargs:
-            raise ValueError(
-                f"unknown option(s) {', '.join(sorted(kwargs))} for {type(self).__name__}; "
-                f"allowed: {', '.join(sorted(self._known_options))}"
-            )
+        n_agents = kwargs.pop("n_agents", 5)
+        if not isinstance(n_agents, int) or isinstance(n_agents, bool) or n_agents < 1:
+            raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
+        self.n_agents = n_agents
+        options = kwargs.pop("options", None)
+        if options is None:
+            options = parse_config(self.options_class, kwargs, type(self).__name__)
+        elif kwargs:
+            raise ConfigError(type(self).__name__, "give settings either as options or as keywords, not both")
+        self.options = options
+        # The scenario's methods read its settings as attributes (self.dt, self.goal, ...).
+        for f in dataclasses.fields(self.options_class):
+            setattr(self, f.name, getattr(options, f.name))
 
         world = World(batch_dim, device, dt=self.dt, drag=self.drag)
         for i in range(self.n_agents):
@@ -86,9 +105,6 @@ class GoToPosition(BaseScenario):
         return world
 
     # Hooks for the tasks that extend this one.
-    def read_task_kwargs(self, kwargs: dict) -> None:
-        pass
-
     def add_landmarks(self, world: World) -> None:
         pass
 
@@ -197,6 +213,15 @@ class GoToPosition(BaseScenario):
         return {}
 
 
+@dataclass
+class FlockingOptions(GoToPositionOptions):
+    """Settings of the flocking scenario (T2): T1's, plus cohesion and collisions."""
+
+    cohesion_weight: float = setting(10.0, "weight of the spacing term D_i")
+    desired_distance: float = setting(0.15, "spacing the robots should hold", ge=0)
+    collision_penalty: float = setting(-1.0, "reward per robot touched")
+
+
 class Flocking(GoToPosition):
     """T2: go to position while holding `desired_distance` to the others, without touching.
 
@@ -204,10 +229,7 @@ class Flocking(GoToPosition):
     and `collision_penalty` for every robot touched.
     """
 
-    def read_task_kwargs(self, kwargs: dict) -> None:
-        self.cohesion_weight = float(self._opt(kwargs, "cohesion_weight", 10.0))
-        self.desired_distance = float(self._opt(kwargs, "desired_distance", 0.15))
-        self.collision_penalty = float(self._opt(kwargs, "collision_penalty", -1.0))
+    options_class = FlockingOptions
 
     def cohesion(self) -> Tensor:
         """`[B, N]` the D_i term."""
@@ -225,6 +247,26 @@ class Flocking(GoToPosition):
         return (self._prev["cohesion"] - terms["cohesion"]) + self.collision_penalty * self.robot_contacts()
 
 
+@dataclass
+class ObstacleAvoidanceOptions(FlockingOptions):
+    """Settings of the obstacle-avoidance scenario (T3): T2's, plus the obstacle and the starts."""
+
+    obstacle_radius: float = setting(0.1, "obstacle radius", gt=0)
+    obstacle_pos: tuple[float, ...] = setting((-0.1, 0.1), "obstacle position (x, y) unless randomized", min_len=2)
+    obstacle_penalty: float = setting(-10.0, "reward of a robot touching the obstacle")
+    start_centre: tuple[float, ...] = setting((0.6, -0.6), "centre of the start grid (x, y)", min_len=2)
+    start_jitter: float = setting(0.1, "the start centre moves uniformly up to this far per axis", ge=0)
+    randomize_goal: bool = setting(False, "draw the goal in goal_region")
+    randomize_obstacle: bool = setting(False, "put the obstacle at a random point of the way to the goal")
+    goal_region: tuple[float, ...] = setting((-1.0, -0.2, 0.2, 1.0), "box x0, x1, y0, y1 of random goals", min_len=4)
+
+    def check(self, path: str) -> None:
+        super().check(path)
+        for name, size in (("obstacle_pos", 2), ("start_centre", 2), ("goal_region", 4)):
+            if len(getattr(self, name)) != size:
+                raise ConfigError(f"{path}.{name}", f"needs {size} numbers, got {list(getattr(self, name))}")
+
+
 class ObstacleAvoidance(Flocking):
     """T3: flocking to the goal past an obstacle; `obstacle_penalty` to a robot that touches it.
 
@@ -234,17 +276,7 @@ class ObstacleAvoidance(Flocking):
     """
 
     landmark_dim = 3  # obstacle position and radius
-
-    def read_task_kwargs(self, kwargs: dict) -> None:
-        super().read_task_kwargs(kwargs)
-        self.obstacle_radius = float(self._opt(kwargs, "obstacle_radius", 0.1))
-        self.obstacle_xy = tuple(self._opt(kwargs, "obstacle_pos", (-0.1, 0.1)))
-        self.obstacle_penalty = float(self._opt(kwargs, "obstacle_penalty", -10.0))
-        self.start_centre = tuple(self._opt(kwargs, "start_centre", (0.6, -0.6)))
-        self.start_jitter = float(self._opt(kwargs, "start_jitter", 0.1))
-        self.randomize_goal = bool(self._opt(kwargs, "randomize_goal", False))
-        self.randomize_obstacle = bool(self._opt(kwargs, "randomize_obstacle", False))
-        self.goal_region = tuple(self._opt(kwargs, "goal_region", (-1.0, -0.2, 0.2, 1.0)))  # x0, x1, y0, y1
+    options_class = ObstacleAvoidanceOptions
 
     def add_landmarks(self, world: World) -> None:
         self.obstacle = Landmark(name="obstacle", collide=True, shape=Sphere(self.obstacle_radius), color=Color.RED)
@@ -274,7 +306,7 @@ class ObstacleAvoidance(Flocking):
             side = (torch.rand(batch, 1, device=device) * 2 - 1) * 0.1
             pos = start + frac * way + side * normal
         else:
-            pos = torch.tensor(self.obstacle_xy, device=device, dtype=torch.float32).expand(batch, 2)
+            pos = torch.tensor(self.obstacle_pos, device=device, dtype=torch.float32).expand(batch, 2)
         self.obstacle.set_pos(pos if env_index is None else pos[0], batch_index=env_index)
 
     def obstacle_gap(self) -> Tensor:
