@@ -25,8 +25,14 @@ def test_vmas_make_env_runs(scenario_class):
 @pytest.mark.parametrize("scenario_class", SCENARIOS)
 def test_vmas_continuous_actions_run_too(scenario_class):
     env = vmas.make_env(scenario=scenario_class(), num_envs=2, n_agents=4, seed=0)
-    env.reset()
-    env.step([torch.zeros(2, 2) for _ in range(4)])
+    start = env.reset()
+    push = torch.tensor([[1.0, 0.0], [1.0, 0.0]])
+    for _ in range(3):
+        obs, rewards, _, _ = env.step([push for _ in range(4)])
+    assert env.action_space[0].shape == (2,)
+    assert len(rewards) == 4 and rewards[0].shape == (2,) and torch.isfinite(rewards[0]).all()
+    # A push along +x moves every robot along +x (observations start with the robot's position).
+    assert bool((obs[0][:, 0] > start[0][:, 0]).all())
 
 
 @pytest.mark.parametrize("scenario_class", SCENARIOS)
