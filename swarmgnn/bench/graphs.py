@@ -364,7 +364,7 @@ def render_markdown(results: dict[str, Any], files: ResultFiles, command: str) -
         )
     lines += [
         "",
-        "`auto` uses dense while B N^2 <= 12,500 + 30 B N (`swarmgnn.graphs.neighbours.use_dense`).",
+        "`auto` uses dense while B N^2 <= 12,500 + 30 B N (`swarmgnn.graphs.radius.use_dense`).",
         "",
     ]
     return "\n".join(lines)

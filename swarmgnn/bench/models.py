@@ -3,7 +3,7 @@ the radius graph, and the overhead of the `gnn` backbone over bare PyG layers.
 
 The graph: one environment of N robots spread uniformly over a square sized so that a robot has
 about 6 others within the communication radius 1; edges (both directions, no self loops) and
-edge features (relative position and distance) from `swarmgnn.graphs.neighbours.build_graph`.
+edge features (relative position and distance) from `swarmgnn.graphs.build_graph`.
 Every forward pass runs under `torch.no_grad()`; a latency is the median over repeats of one call.
 """
 
