@@ -84,7 +84,8 @@ def eval_cmd(
 ) -> None:
     """Mean and 95% CI of team return and task metrics per team size; JSON + table."""
     from swarmgnn.experiment.config import config_from_dict, merge, parse_overrides
-    from swarmgnn.experiment.evaluate import TRAINED, evaluate
+    from swarmgnn.experiment.evaluate import BASELINES, TRAINED, evaluate
+    from swarmgnn.experiment.layout import RunLayout
     from swarmgnn.experiment.train import load_run_config
     from swarmgnn.experts import EXPERTS
 
@@ -102,11 +103,11 @@ def eval_cmd(
             raise ConfigError("--policy", f"unknown {policy!r}; allowed: {TRAINED}, {', '.join(EXPERTS.names())}")
         policies = [policy]
         if baselines:
-            policies += [p for p in ("random", "idle", "goal_seeking") if p != policy]
+            policies += [p for p in BASELINES if p != policy]
         results = evaluate(cfg, run, policies, sizes, episodes, seed=seed, checkpoint=checkpoint)
     except SwarmgnnError as err:
         _fail(err)
-    out_dir = run / "eval"
+    out_dir = RunLayout(run).eval_dir
     out_dir.mkdir(exist_ok=True)
     label = name or (policy if not agents else f"{policy}_n{agents.replace(',', '-')}")
     out_path = out_dir / f"{label}.json"

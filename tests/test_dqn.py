@@ -1,5 +1,6 @@
 """DQN: it learns, it is reproducible, truncation bootstraps, counts are per environment."""
 
+import pytest
 import torch
 
 from swarmgnn.algos import DQN, DQNConfig
@@ -40,6 +41,7 @@ def _greedy(net, n_agents=2):
     return sum(values["episode_return"]) / 64, sum(values["metric/final_goal_distance"]) / 64
 
 
+@pytest.mark.slow
 def test_short_dqn_run_on_t1_improves_its_return():
     dqn = _dqn(0, n_agents=1)
     _, distance_before = _greedy(dqn.q_net, n_agents=1)
@@ -192,6 +194,7 @@ def test_margin_loss_is_dqfds_large_margin_term():
     assert margin_loss(q, expert, torch.tensor([[False, False]]), 0.5).item() == 0.0
 
 
+@pytest.mark.slow
 def test_margin_loss_makes_greedy_actions_follow_the_demonstrations():
     from swarmgnn.experts import GoalSeekingExpert
 

@@ -16,7 +16,7 @@ from swarmgnn.envs.flocking import comm_edges
 from swarmgnn.envs.flocking.features import is_connected, local_features, velocity_variance
 from swarmgnn.envs.flocking.reset import disc_radius
 from swarmgnn.experts import EXPERTS
-from swarmgnn.experts.flocking import flocking_acceleration, potential
+from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert, flocking_acceleration, potential
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step, normalized_adjacency
 
 
@@ -58,11 +58,11 @@ def test_local_expert_sees_only_neighbours() -> None:
     pos = torch.cat([cluster, far], dim=1)
     vel = torch.randn(1, 12, 2)
     state = {"pos": pos, "vel": vel, "comm_radius": torch.tensor([5.0]), "accel_scale": torch.tensor([1e6])}
-    local = EXPERTS.get("flocking_local")().act(state)
+    local = LocalFlockingExpert().act(state)
     alone = {**state, "pos": cluster, "vel": vel[:, :6]}
-    central_alone = EXPERTS.get("flocking_central")().act(alone)
+    central_alone = CentralizedFlockingExpert().act(alone)
     torch.testing.assert_close(local[:, :6], central_alone)
-    central = EXPERTS.get("flocking_central")().act(state)
+    central = CentralizedFlockingExpert().act(state)
     assert not torch.allclose(central[:, :6], central_alone)
 
 
@@ -74,9 +74,9 @@ def test_expert_clips_to_action_range() -> None:
         "comm_radius": torch.ones(1),
         "accel_scale": torch.full((1,), 10.0),
     }
-    actions = EXPERTS.get("flocking_central")().act(state)
+    actions = CentralizedFlockingExpert().act(state)
     assert actions.abs().max() <= 1.0 and actions[0, 0, 0] == -1.0  # pushed away from its close neighbour
-    half = EXPERTS.get("flocking_central")(clip=5.0).act(state)
+    half = CentralizedFlockingExpert(clip=5.0).act(state)
     assert half.abs().max() == pytest.approx(0.5)
 
 
@@ -218,6 +218,7 @@ def _policy_cost(env: object, policy: torch.nn.Module, seed: int) -> float:
     return float(result.info["metric/cost"].mean())
 
 
+@pytest.mark.slow
 def test_dagger_reduces_cost_on_a_small_swarm() -> None:
     from swarmgnn.algos.imitation import DAgger, DAggerConfig
     from swarmgnn.models.actor_critic import build_actor_critic
@@ -225,7 +226,7 @@ def test_dagger_reduces_cost_on_a_small_swarm() -> None:
     torch.manual_seed(0)
     env = make_task("point_flocking", num_envs=4, n_agents=20, seed=0, max_steps=60, levels=2)
     eval_env = make_task("point_flocking", num_envs=4, n_agents=20, seed=1, max_steps=60, levels=2)
-    expert = EXPERTS.get("flocking_central")(env.action_space)
+    expert = EXPERTS.get("flocking_central")(env.action_space, 0)
     b = env.graph_builder
     policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, {"actor": {"backbone": "delayed_filter"}})
     before = _policy_cost(eval_env, policy, seed=99)

@@ -113,6 +113,7 @@ def test_radius_matches_brute_force_on_random_layouts(dim, b, n, loop):
         assert len(edges) > b * n * loop  # the layout does have neighbours
 
 
+@pytest.mark.slow
 def test_radius_adversarial_layouts():
     g = torch.Generator().manual_seed(0)
     # All robots in one cell.
@@ -255,6 +256,7 @@ def test_compiled_cell_list_large_result_equals_vectorized():
     del edges
 
 
+@pytest.mark.slow
 def test_compiled_cell_list_keeps_torchs_thread_count():
     """numba's OpenMP pool shares torch's runtime; starting it (a fresh process, so it starts
     here) sets the runtime to NUMBA_NUM_THREADS, and torch's own setting must come back."""
@@ -271,6 +273,7 @@ def test_compiled_cell_list_keeps_torchs_thread_count():
     assert out.stdout.strip() == "2"
 
 
+@pytest.mark.slow
 def test_compiled_cell_list_on_one_thread_works_in_a_forked_child():
     """After the parent ran the parallel build, a forked child on one thread (as torch needs
     there too) builds graphs: the one-thread build never touches OpenMP, whose pool would abort

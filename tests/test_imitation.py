@@ -127,6 +127,7 @@ def test_dataset_errors_name_the_field(tmp_path) -> None:
 # --- behaviour cloning -------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_bc_matches_the_goal_seeking_expert_on_held_out_states() -> None:
     torch.manual_seed(0)
     env = small_t1(num_envs=16, max_steps=40)
@@ -262,7 +263,7 @@ def test_dagger_runs_on_continuous_point_flocking() -> None:
     assert isinstance(env.action_space, ContinuousActions)
     b = env.graph_builder
     policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, MLP_POLICY)
-    expert = EXPERTS.get("flocking_central")(env.action_space)
+    expert = EXPERTS.get("flocking_central")(env.action_space, 0)
     dagger = DAgger(
         env,
         policy,
@@ -278,6 +279,7 @@ def test_dagger_runs_on_continuous_point_flocking() -> None:
 # --- the expert ----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_potential_field_expert_beats_goal_seeking_on_flocking() -> None:
     env = make_task("flocking", num_envs=8, n_agents=5, max_steps=100, seed=0, shared_reward=False)
 

@@ -97,6 +97,7 @@ def _ppo(seed, mode="ippo", **options):
     return ppo
 
 
+@pytest.mark.slow
 def test_short_ppo_run_improves_its_return():
     ppo = _ppo(0)
     returns, distances = [], []

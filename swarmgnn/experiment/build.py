@@ -59,7 +59,5 @@ def build_learner(config: ExperimentConfig, env: TeamEnv, net: nn.Module) -> Lea
 
 
 def build_expert(name: str, env: TeamEnv, seed: int = 0) -> Any:
-    expert_class = EXPERTS.get(name, field="--policy")
-    if name == "random":
-        return expert_class(env.action_space, seed=seed)
-    return expert_class(env.action_space)
+    """The registered expert `name` for the env's action space (`seed`: the random baseline's draws)."""
+    return EXPERTS.get(name, field="--policy")(env.action_space, seed)

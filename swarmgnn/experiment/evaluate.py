@@ -20,6 +20,9 @@ from swarmgnn.experiment.stats import mean_ci, normalized
 
 Policy = Callable[[Observation, TeamEnv], Tensor]
 TRAINED = "trained"
+# The baselines `swarmgnn eval` runs beside a policy; the normalized return maps idle to 0, goal-seeking to 1.
+BASELINES = ("random", "idle", "goal_seeking")
+NORMALIZED_ZERO, NORMALIZED_ONE = "idle", "goal_seeking"
 
 
 def greedy_policy(net: nn.Module) -> Policy:
@@ -123,9 +126,9 @@ def evaluate(
             values = run_episodes(env, policy, seed)
             per_policy[name] = {("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()}
             per_policy[name]["_returns"] = values["episode_return"]
-        if "idle" in per_policy and "goal_seeking" in per_policy:
-            zero = per_policy["idle"]["team_return"]["mean"]
-            one = per_policy["goal_seeking"]["team_return"]["mean"]
+        if NORMALIZED_ZERO in per_policy and NORMALIZED_ONE in per_policy:
+            zero = per_policy[NORMALIZED_ZERO]["team_return"]["mean"]
+            one = per_policy[NORMALIZED_ONE]["team_return"]["mean"]
             for stats in per_policy.values():
                 stats["normalized_return"] = normalized(stats["team_return"]["mean"], zero, one)
         for stats in per_policy.values():

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from torch.utils.tensorboard import SummaryWriter
 
+from swarmgnn.experiment.layout import RunLayout
+
 
 class MetricsLogger:
     """Appends rows `{name: number}` to `metrics.csv` and to TensorBoard under `tb/`.
@@ -16,7 +18,7 @@ class MetricsLogger:
     """
 
     def __init__(self, run_dir: Path, columns: list[str], keep_until: int | None = None) -> None:
-        self.path = run_dir / "metrics.csv"
+        self.path = RunLayout(run_dir).metrics
         self.columns = columns
         if keep_until is not None and self.path.is_file():
             with self.path.open() as f:
@@ -27,7 +29,7 @@ class MetricsLogger:
                 writer.writerows(rows)
         elif not self.path.is_file() or keep_until is None:
             self._write_header()
-        self.tb = SummaryWriter(log_dir=str(run_dir / "tb"), purge_step=keep_until)
+        self.tb = SummaryWriter(log_dir=str(RunLayout(run_dir).tensorboard), purge_step=keep_until)
 
     def _write_header(self) -> None:
         with self.path.open("w", newline="") as f:
@@ -47,6 +49,6 @@ class MetricsLogger:
 
 
 def read_metrics(run_dir: Path) -> list[dict[str, float]]:
-    path = run_dir / "metrics.csv"
+    path = RunLayout(run_dir).metrics
     with path.open() as f:
         return [{k: float(v) if v not in ("", None) else float("nan") for k, v in r.items()} for r in csv.DictReader(f)]

@@ -12,13 +12,14 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from swarmgnn.core.errors import RunError  # noqa: E402
+from swarmgnn.experiment.layout import RunLayout  # noqa: E402
 from swarmgnn.experiment.metrics import read_metrics  # noqa: E402
 
 
 def _group_runs(runs: list[Path]) -> dict[str, list[Path]]:
     groups: dict[str, list[Path]] = {}
     for run in runs:
-        if not (run / "metrics.csv").is_file():
+        if not RunLayout(run).metrics.is_file():
             raise RunError(f"run: {str(run)!r} has no metrics.csv (not a trained swarmgnn run folder)")
         name = yaml.safe_load((run / "config.yaml").read_text()).get("name", run.name)
         groups.setdefault(name, []).append(run)

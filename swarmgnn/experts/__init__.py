@@ -1,35 +1,58 @@
-"""Controllers that see the whole state (experts and baselines), registered by name."""
+"""Controllers that see the whole state (experts and baselines), registered by name.
 
+Each entry is a factory `(action_space, seed) -> Expert`; only the random baseline draws random
+numbers, the others ignore the seed.
+"""
+
+from collections.abc import Callable
+
+from swarmgnn.core.env import Expert
 from swarmgnn.core.registry import Registry
+from swarmgnn.core.spaces import ActionSpace
 from swarmgnn.experts.baselines import GoalSeekingExpert, IdleExpert, ObstacleAvoidingExpert, RandomExpert
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
 
-EXPERTS: Registry[type] = Registry("expert")
-EXPERTS.register("random", "uniformly random action for every robot")(RandomExpert)
+ExpertFactory = Callable[[ActionSpace, int], Expert]
+EXPERTS: Registry[ExpertFactory] = Registry("expert")
+
+
+def _deterministic(expert_class: Callable[[ActionSpace], Expert]) -> ExpertFactory:
+    def make(action_space: ActionSpace, seed: int) -> Expert:
+        return expert_class(action_space)
+
+    return make
+
+
+def _random(action_space: ActionSpace, seed: int) -> Expert:
+    return RandomExpert(action_space, seed=seed)  # type: ignore[arg-type]
+
+
+EXPERTS.register("random", "uniformly random action for every robot")(_random)
 EXPERTS.register("flocking_central", "point_flocking: velocity alignment + potential over all robots (CoRL'19)")(
-    CentralizedFlockingExpert
+    _deterministic(CentralizedFlockingExpert)
 )
 EXPERTS.register("flocking_local", "point_flocking: the same sums over neighbours within comm_range (Tanner 2003)")(
-    LocalFlockingExpert
+    _deterministic(LocalFlockingExpert)
 )
 EXPERTS.register("potential_field", "T2 flocking: nearest robot onto the goal, the rest on springs at 0.15")(
-    PotentialFieldExpert
+    _deterministic(PotentialFieldExpert)
 )
-EXPERTS.register("idle", "never moves (action 0); normalized return 0")(IdleExpert)
+EXPERTS.register("idle", "never moves (action 0); normalized return 0")(_deterministic(IdleExpert))
 EXPERTS.register("goal_seeking", "drives each robot straight at the goal, braking; normalized return 1")(
-    GoalSeekingExpert
+    _deterministic(GoalSeekingExpert)
 )
 EXPERTS.register("obstacle_avoiding", "goal-seeking that detours around T3's obstacle (ignores other robots)")(
-    ObstacleAvoidingExpert
+    _deterministic(ObstacleAvoidingExpert)
 )
 
 __all__ = [
     "CentralizedFlockingExpert",
-    "LocalFlockingExpert",
     "EXPERTS",
+    "ExpertFactory",
     "GoalSeekingExpert",
     "IdleExpert",
+    "LocalFlockingExpert",
     "ObstacleAvoidingExpert",
     "PotentialFieldExpert",
     "RandomExpert",
