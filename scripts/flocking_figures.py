@@ -191,7 +191,7 @@ def gif(run: Path, out: Path, steps: int, every: int, seed: int) -> None:
             obs = result.obs
         panels.append(frames)
     images = []
-    titles = (f"learned (K={config.task.options.get('levels')}, delayed)", "local controller")
+    titles = (f"learned (K={config.task.options.levels}, delayed)", "local controller")
     for left, right in zip(*panels, strict=True):
         fig, axes = plt.subplots(1, 2, figsize=(8, 4), dpi=70)
         for ax, (pos, vel, t, cost), title in zip(axes, (left, right), titles, strict=True):
