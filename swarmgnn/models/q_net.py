@@ -6,6 +6,7 @@ checkpoint layout) that the first GAT Q-network had.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -105,16 +106,8 @@ class GATQNet(QNetwork):
     """
 
     def __init__(self, node_dim: int, edge_dim: int, n_actions: int, config: GATQNetConfig) -> None:
-        gnn = GNNConfig(
-            conv="gat",
-            hidden=config.hidden,
-            head=config.head,
-            activation=config.activation,
-            heads=config.heads,
-            edge_features=config.edge_features,
-            self_loops=config.self_loops,
-            residual=config.residual,
-        )
+        # Every gat_q setting is a gnn setting of the same name.
+        gnn = GNNConfig(conv="gat", **{f.name: getattr(config, f.name) for f in dataclasses.fields(config)})
         super().__init__(GNNBackbone(node_dim, edge_dim, gnn), n_actions)
         self.config = config
 
