@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +17,14 @@ from swarmgnn.envs.flocking import comm_edges
 from swarmgnn.envs.flocking.features import is_connected, local_features, velocity_variance
 from swarmgnn.envs.flocking.reset import disc_radius
 from swarmgnn.experts import EXPERTS
-from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert, flocking_acceleration, potential
+from swarmgnn.experts.flocking import (
+    CentralizedFlockingExpert,
+    LocalFlockingExpert,
+    consensus_all,
+    dense_potential_sum,
+    potential,
+    strict_radius_edges,
+)
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step, normalized_adjacency
 
 
@@ -39,17 +47,13 @@ def test_potential_gradient_matches_autograd() -> None:
     r = diff[:, iu[0], iu[1]].norm(dim=-1)
     total = potential(r).sum()
     (grad,) = torch.autograd.grad(total, pos)
-    accel = flocking_acceleration(pos.detach(), torch.zeros_like(pos.detach()))
-    torch.testing.assert_close(accel, -grad)
+    torch.testing.assert_close(dense_potential_sum(pos.detach()), grad)
 
 
 def test_velocity_alignment_term() -> None:
-    pos = _spread_positions(1, 4, seed=1)
     vel = torch.randn(1, 4, 2, dtype=torch.float64)
-    only_potential = flocking_acceleration(pos, torch.zeros_like(vel))
-    alignment = flocking_acceleration(pos, vel) - only_potential
-    expected = -(4 * vel - vel.sum(dim=1, keepdim=True))  # -sum_j (v_i - v_j)
-    torch.testing.assert_close(alignment, expected)
+    expected = (vel.unsqueeze(2) - vel.unsqueeze(1)).sum(2)  # sum_j (v_i - v_j)
+    torch.testing.assert_close(consensus_all(vel), expected)
 
 
 def test_local_expert_sees_only_neighbours() -> None:
@@ -254,3 +258,46 @@ def test_delayed_filter_backbone_is_per_robot_and_checks_widths() -> None:
     torch.testing.assert_close(net(graph), out)
     with pytest.raises(ConfigError, match="level_features"):
         build_backbone("delayed_filter", 18, 3, {"level_features": 5})
+
+
+def test_sparse_centralized_expert_equals_the_dense_sum_with_the_radius_cutoff() -> None:
+    g = torch.Generator().manual_seed(11)
+    pos = torch.rand(3, 40, 2, generator=g, dtype=torch.float64) * 4
+    vel = torch.randn(3, 40, 2, generator=g, dtype=torch.float64)
+    state = {"pos": pos, "vel": vel, "comm_radius": torch.full((3,), 1.0), "accel_scale": torch.full((3,), 1e9)}
+    dp = pos.unsqueeze(2) - pos.unsqueeze(1)
+    s = (dp * dp).sum(-1)
+    s.diagonal(dim1=1, dim2=2).fill_(math.inf)
+    within = (s < 1.0).unsqueeze(-1)
+    dense_grad = torch.where(within, -2.0 * dp / (s * s).unsqueeze(-1) + 2.0 * dp / s.unsqueeze(-1), 0.0).sum(2)
+    expected = -dense_grad - consensus_all(vel)
+    torch.testing.assert_close(CentralizedFlockingExpert().act(state) * 1e9, expected)
+    all_pairs = CentralizedFlockingExpert(cutoff="all_pairs").act(state) * 1e9
+    torch.testing.assert_close(all_pairs, -dense_potential_sum(pos) - consensus_all(vel))
+
+
+# --- gym-flock, the reference -----------------------------------------------------------------------------
+
+REFERENCE = np.load(Path(__file__).parent / "data" / "gym_flock_reference.npz")
+REFERENCE_RUNS = sorted({key.rsplit("/", 1)[0] for key in REFERENCE.files if key.count("/") == 3})
+
+
+@pytest.mark.parametrize("run", REFERENCE_RUNS)
+def test_experts_and_features_match_gym_flock_on_its_recorded_states(run: str) -> None:
+    """tests/data/gym_flock_reference.npz (scripts/reference/record_gym_flock.sh): gym-flock's own
+    states, observations and expert actions; swarmgnn's features and experts on the same states."""
+    radius = float(REFERENCE["comm_radius"])
+    expert = CentralizedFlockingExpert() if "/central/" in run else LocalFlockingExpert()
+    for x, observation, action in zip(
+        REFERENCE[f"{run}/states"], REFERENCE[f"{run}/observations"], REFERENCE[f"{run}/actions"], strict=True
+    ):
+        state = torch.from_numpy(x).unsqueeze(0)
+        pos, vel = state[..., :2], state[..., 2:]
+        edges = strict_radius_edges(pos, radius)
+        features = local_features(pos, vel, edges, aggregation="sum")[0].numpy()
+        np.testing.assert_allclose(features, observation, rtol=1e-12, atol=1e-12)
+        team = {"pos": pos, "vel": vel, "comm_radius": torch.tensor([radius]), "accel_scale": torch.tensor([10.0])}
+        for given_edges in (None, edges):
+            if given_edges is not None:
+                team["comm_edges"] = given_edges
+            np.testing.assert_allclose(expert.act(team)[0].numpy(), action, rtol=1e-9, atol=1e-12)

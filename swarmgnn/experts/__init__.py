@@ -24,16 +24,32 @@ def _deterministic(expert_class: Callable[[ActionSpace], Expert]) -> ExpertFacto
     return make
 
 
+def _flocking(expert_class: Callable[..., Expert], cutoff: str) -> ExpertFactory:
+    def make(action_space: ActionSpace, seed: int) -> Expert:
+        return expert_class(action_space, cutoff=cutoff)
+
+    return make
+
+
 def _random(action_space: ActionSpace, seed: int) -> Expert:
     return RandomExpert(action_space, seed=seed)  # type: ignore[arg-type]
 
 
 EXPERTS.register("random", "uniformly random action for every robot")(_random)
-EXPERTS.register("flocking_central", "point_flocking: velocity alignment + potential over all robots (CoRL'19)")(
-    _deterministic(CentralizedFlockingExpert)
+EXPERTS.register(
+    "flocking_central", "point_flocking, gym-flock's: velocity consensus over all robots, potential within comm_range"
+)(_deterministic(CentralizedFlockingExpert))
+EXPERTS.register(
+    "flocking_central_sqrt_r", "flocking_central with gym-flock's potential_grad cutoff as written (r^2 vs r)"
+)(_flocking(CentralizedFlockingExpert, cutoff="sqrt_radius"))
+EXPERTS.register("flocking_central_all_pairs", "flocking_central with the potential over every pair (dense, O(N^2))")(
+    _flocking(CentralizedFlockingExpert, cutoff="all_pairs")
 )
-EXPERTS.register("flocking_local", "point_flocking: the same sums over neighbours within comm_range (Tanner 2003)")(
+EXPERTS.register("flocking_local", "point_flocking: both sums over the neighbours within comm_range (Tanner 2003)")(
     _deterministic(LocalFlockingExpert)
+)
+EXPERTS.register("flocking_local_sqrt_r", "flocking_local with gym-flock's potential_grad cutoff as written")(
+    _flocking(LocalFlockingExpert, cutoff="sqrt_radius")
 )
 EXPERTS.register("potential_field", "T2 flocking: nearest robot onto the goal, the rest on springs at 0.15")(
     _deterministic(PotentialFieldExpert)

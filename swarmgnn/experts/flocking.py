@@ -1,30 +1,41 @@
-"""Flocking experts for the point-mass task: centralized (sees every robot) and local (Tanner et al. 2003).
+"""Flocking experts of the point-mass task (Tolstaya et al., CoRL 2019; Tanner et al. 2003), as gym-flock has them.
 
-Both compute, per robot, the acceleration
+Per robot the acceleration is
 
-    u_i = - sum_j (v_i - v_j) - sum_j grad_{p_i} U(|p_i - p_j|),   U(r) = 1/r^2 + log(r^2)
+    u_i = - sum_j (v_i - v_j) - sum_j grad_{p_i} U(|p_i - p_j|),   U(r) = 1/r^2 + log(r^2),
 
-over all other robots (centralized) or over the robots within the communication radius
-(local). With s = r^2, dU/ds = 1/s - 1/s^2, so grad_{p_i} U = 2 (1/s - 1/s^2) (p_i - p_j).
-U is smallest at r = 1: at a communication radius of 1 the local controller only repels, so
-its flock breaks up; that is the expected baseline behaviour. The acceleration is clipped to
-+-`clip` (default: the action range, `accel_scale` of the env) and divided by the env's
-`accel_scale` to give actions in [-1, 1].
+with s = r^2 and grad_{p_i} U = -2 (p_i - p_j) / s^2 + 2 (p_i - p_j) / s, clipped to +-`clip`
+(default: the env's `accel_scale`, which is gym-flock's +-10) and divided by `accel_scale` to give
+actions in [-1, 1].
 
-They read the env's `state()`: `pos`, `vel` `[B, N, 2]`, `comm_radius`, `accel_scale` `[B]`.
-Dense pairwise differences: O(B * N^2) time and memory per call, fine up to N ~ 1,000-2,000
-robots per environment (the centralized expert needs every pair anyway).
+- **centralized** (`flocking_central`): velocity consensus over every robot of the team,
+  `sum_j (v_i - v_j) = N (v_i - mean v)` (O(N)), and the potential over the robots within the
+  communication radius only — gym-flock's `potential()` holds U constant beyond r, so its
+  gradient is 0 there. Its `potential_grad` compares s with r rather than r^2 (the same at r = 1,
+  a cutoff at sqrt(r) elsewhere): `cutoff="sqrt_radius"` replays that exactly
+  (`flocking_central_sqrt_r`). `cutoff="all_pairs"` sums the potential over every pair, dense
+  O(N^2) (`flocking_central_all_pairs`).
+- **local** (`flocking_local`): both sums over the neighbours only (gym-flock's adjacency,
+  s < r^2), and the potential cutoff on top.
+
+The sums run over the env's communication graph (`state["comm_edges"]`, neighbour j -> robot i,
+s < r^2), so both experts cost O(B (N + E)); a cutoff beyond the graph builds its own radius graph.
+They read the env's `state()`: `pos`, `vel` `[B, N, 2]`, `comm_radius`, `accel_scale` `[B]`, and
+`comm_edges` `[2, E]` when the env provides it.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
+from swarmgnn.graphs import radius_edges
 
-MIN_DIST_SQ = 1e-4  # as the task's observation: distances below 0.01 count as 0.01
+CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 
 
 def potential(r: Tensor) -> Tensor:
@@ -32,54 +43,122 @@ def potential(r: Tensor) -> Tensor:
     return 1.0 / r**2 + torch.log(r**2)
 
 
-def flocking_acceleration(pos: Tensor, vel: Tensor, mask: Tensor | None = None) -> Tensor:
-    """Unclipped accelerations `[B, N, 2]`: velocity alignment + potential gradient.
+def potential_gradient(dp: Tensor, s: Tensor) -> Tensor:
+    """grad_{p_i} U for pair differences `dp = p_i - p_j` `[..., 2]` and squared distances `s` `[...]`,
+    in gym-flock's order of operations: `-2 dp / (s s) + 2 dp / s`."""
+    s = s.unsqueeze(-1)
+    return -2.0 * (dp / (s * s)) + 2.0 * (dp / s)
 
-    Args:
-        pos, vel: `[B, N, 2]`.
-        mask: `[B, N, N]` bool, pairs (i, j) that i takes into account; None: all j != i.
-    """
+
+def squared_distances(dp: Tensor) -> Tensor:
+    """`dx dx + dy dy` of differences `[..., 2]`, each product rounded before the sum (as numpy and the graphs do)."""
+    return dp[..., 0] * dp[..., 0] + dp[..., 1] * dp[..., 1]
+
+
+def pair_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, keep: Tensor | None = None) -> tuple[Tensor, Tensor]:
+    """Sums over each robot's incoming edges (neighbour j -> robot i) `[B, N, 2]` each:
+    `sum_j (v_i - v_j)` and `sum_j grad U`, the latter only over the edges where `keep` `[E]` holds."""
+    b, n, _ = pos.shape
+    src, dst = edge_index[0], edge_index[1]
+    flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
+    dp = flat_pos[dst] - flat_pos[src]
+    grad = potential_gradient(dp, squared_distances(dp))
+    if keep is not None:
+        grad = grad * keep.unsqueeze(-1).to(grad.dtype)
+    dv = flat_vel[dst] - flat_vel[src]
+    dv_sum = torch.zeros_like(flat_vel).index_add_(0, dst, dv)
+    grad_sum = torch.zeros_like(flat_pos).index_add_(0, dst, grad)
+    return dv_sum.view(b, n, 2), grad_sum.view(b, n, 2)
+
+
+def consensus_all(vel: Tensor) -> Tensor:
+    """`sum_j (v_i - v_j)` over the whole team `[B, N, 2]`: `N v_i - sum_j v_j`."""
+    return vel.shape[1] * vel - vel.sum(dim=1, keepdim=True)
+
+
+def dense_potential_sum(pos: Tensor) -> Tensor:
+    """`sum_{j != i} grad U` over every pair `[B, N, 2]` (O(B N^2) memory)."""
     dp = pos.unsqueeze(2) - pos.unsqueeze(1)  # [B, N, N, 2]: p_i - p_j
-    dv = vel.unsqueeze(2) - vel.unsqueeze(1)
-    s = (dp * dp).sum(-1).clamp_min(MIN_DIST_SQ)
-    n = pos.shape[1]
-    eye = torch.eye(n, dtype=torch.bool, device=pos.device)
-    weight = (~eye).to(pos.dtype).expand(pos.shape[0], n, n)
-    if mask is not None:
-        weight = weight * mask.to(pos.dtype)
-    grad_scale = 2.0 * (1.0 / s - 1.0 / s**2) * weight
-    alignment = (dv * weight.unsqueeze(-1)).sum(2)
-    return -alignment - (grad_scale.unsqueeze(-1) * dp).sum(2)
+    s = squared_distances(dp)
+    s.diagonal(dim1=1, dim2=2).fill_(math.inf)
+    return potential_gradient(dp, s).sum(2)
+
+
+def _potential_edges(state: dict[str, Tensor], cutoff: str) -> tuple[Tensor, Tensor | None]:
+    """The edges the potential sums over and which of them count, for `cutoff` "radius" or "sqrt_radius"."""
+    pos, radius = state["pos"], float(state["comm_radius"][0])
+    edges = state.get("comm_edges")
+    if cutoff == "radius":
+        return (edges if edges is not None else strict_radius_edges(pos, radius)), None
+    # gym-flock's potential_grad: gradient 0 where s > r (s = r^2 compared with r itself).
+    if edges is None or math.sqrt(radius) > radius:
+        edges = radius_edges(pos, math.sqrt(radius) * (1 + 1e-12) + 1e-300)
+    flat = pos.reshape(-1, 2)
+    s = squared_distances(flat[edges[1]] - flat[edges[0]])
+    return edges, s <= radius
+
+
+def strict_radius_edges(pos: Tensor, radius: float) -> Tensor:
+    """Edges j -> i of positions `[B, N, 2]` with `dx dx + dy dy < r^2` (gym-flock's strict test), both ways."""
+    edges = radius_edges(pos, radius)
+    flat = pos.reshape(-1, 2)
+    return edges[:, squared_distances(flat[edges[1]] - flat[edges[0]]) < radius * radius]
 
 
 class _FlockingExpert:
-    def __init__(self, action_space: ActionSpace | None = None, clip: float | None = None) -> None:
+    cutoffs: tuple[str, ...] = CUTOFFS
+
+    def __init__(
+        self, action_space: ActionSpace | None = None, clip: float | None = None, cutoff: str = "radius"
+    ) -> None:
         if action_space is not None and not isinstance(action_space, ContinuousActions):
             raise ConfigError("expert", f"flocking experts give continuous actions, not {type(action_space).__name__}")
-        if clip is not None and clip <= 0:
+        if clip is not None and not clip > 0:
             raise ConfigError("expert.clip", f"must be > 0, got {clip}")
+        if cutoff not in self.cutoffs:
+            raise ConfigError("expert.cutoff", f"unknown {cutoff!r}; allowed: {', '.join(self.cutoffs)}")
         self.clip = clip
+        self.cutoff = cutoff
 
-    def _mask(self, state: dict[str, Tensor]) -> Tensor | None:
-        return None
+    def acceleration(self, state: dict[str, Tensor]) -> Tensor:
+        """Unclipped accelerations `[B, N, 2]`."""
+        raise NotImplementedError
 
     def act(self, state: dict[str, Tensor]) -> Tensor:
-        """Actions `[B, N, 2]` in [-1, 1] (accelerations divided by the env's `accel_scale`)."""
-        scale = state["accel_scale"].view(-1, 1, 1)
-        accel = flocking_acceleration(state["pos"], state["vel"], self._mask(state))
+        """Actions `[B, N, 2]` in [-1, 1] (accelerations clipped, divided by the env's `accel_scale`)."""
+        scale = state["accel_scale"].view(-1, 1, 1).to(state["pos"].dtype)
+        accel = self.acceleration(state)
         clip = scale if self.clip is None else torch.full_like(scale, self.clip)
         accel = torch.maximum(torch.minimum(accel, clip), -clip)
         return (accel / scale).clamp(-1.0, 1.0)
 
 
 class CentralizedFlockingExpert(_FlockingExpert):
-    """Sums over every other robot of the team (needs the whole state)."""
+    """Velocity consensus over the whole team; the potential within the radius (or as `cutoff` says)."""
+
+    def acceleration(self, state: dict[str, Tensor]) -> Tensor:
+        pos, vel = state["pos"], state["vel"]
+        if self.cutoff == "all_pairs":
+            grad_sum = dense_potential_sum(pos)
+        else:
+            edges, keep = _potential_edges(state, self.cutoff)
+            grad_sum = pair_sums(pos, vel, edges, keep)[1]
+        return -grad_sum - consensus_all(vel)
 
 
 class LocalFlockingExpert(_FlockingExpert):
-    """Sums over the robots within the communication radius only (Tanner et al. 2003)."""
+    """Both sums over the neighbours within the communication radius (Tanner et al. 2003)."""
 
-    def _mask(self, state: dict[str, Tensor]) -> Tensor:
-        pos = state["pos"]
-        radius = state["comm_radius"].view(-1, 1, 1)
-        return torch.cdist(pos, pos) <= radius
+    cutoffs = ("radius", "sqrt_radius")
+
+    def acceleration(self, state: dict[str, Tensor]) -> Tensor:
+        pos, vel = state["pos"], state["vel"]
+        edges = state.get("comm_edges")
+        if edges is None:
+            edges = strict_radius_edges(pos, float(state["comm_radius"][0]))
+        keep = None
+        if self.cutoff == "sqrt_radius":
+            flat = pos.reshape(-1, 2)
+            keep = squared_distances(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
+        dv_sum, grad_sum = pair_sums(pos, vel, edges, keep)
+        return -grad_sum - dv_sum

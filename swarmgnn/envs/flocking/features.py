@@ -16,11 +16,15 @@ from swarmgnn.graphs import knn_edges
 from swarmgnn.graphs.delayed import incoming_mean
 
 OBS_DIM = 6
-MIN_DIST_SQ = 1e-4  # distances below 0.01 are treated as 0.01 in the 1/d^2, 1/d^4 terms
+AGGREGATIONS = ("sum", "mean")
 
 
-def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor) -> Tensor:
-    """[dvx, dx/d^4, dx/d^2, dvy, dy/d^4, dy/d^2] summed over neighbours, divided by the degree.
+def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor, aggregation: str = "mean") -> Tensor:
+    """[dvx, dx/s^2, dx/s, dvy, dy/s^2, dy/s] over each robot's neighbours, s = dx^2 + dy^2.
+
+    Summed over the neighbours (gym-flock: the local controller is then a linear function of
+    the observation), or with `aggregation="mean"` divided by the degree. A neighbour at distance
+    0 adds 0 to the 1/s terms (as a robot does to its own in gym-flock), not an infinity.
 
     Args:
         pos, vel: `[B, N, 2]`. edge_index: `[2, E]` (neighbour j -> robot i).
@@ -32,10 +36,15 @@ def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor) -> Tensor:
     flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
     dp = flat_pos[dst] - flat_pos[src]
     dv = flat_vel[dst] - flat_vel[src]
-    d2 = (dp * dp).sum(-1, keepdim=True).clamp_min(MIN_DIST_SQ)
-    inv4, inv2 = dp / d2**2, dp / d2
+    s = (dp[:, 0] * dp[:, 0] + dp[:, 1] * dp[:, 1]).unsqueeze(-1)
+    safe = torch.where(s > 0, s, torch.ones_like(s))
+    inv4 = torch.where(s > 0, dp / (safe * safe), torch.zeros_like(dp))
+    inv2 = torch.where(s > 0, dp / safe, torch.zeros_like(dp))
     per_edge = torch.stack([dv[:, 0], inv4[:, 0], inv2[:, 0], dv[:, 1], inv4[:, 1], inv2[:, 1]], dim=-1)
-    return incoming_mean(per_edge, edge_index, b * n).view(b, n, OBS_DIM)
+    if aggregation == "mean":
+        return incoming_mean(per_edge, edge_index, b * n).view(b, n, OBS_DIM)
+    summed = torch.zeros(b * n, OBS_DIM, dtype=per_edge.dtype, device=per_edge.device)
+    return summed.index_add_(0, dst, per_edge).view(b, n, OBS_DIM)
 
 
 def velocity_variance(vel: Tensor) -> Tensor:
