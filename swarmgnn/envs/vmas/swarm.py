@@ -3,8 +3,16 @@ obstacle avoidance.
 
 Each is a real `vmas.simulator.scenario.BaseScenario`: `vmas.make_env(scenario=GoToPosition(),
 num_envs=..., n_agents=..., continuous_actions=False)` and TorchRL's `VmasEnv` run it.
-Rewards are computed once per step for the whole team `[B, N]` (when VMAS asks for the
-first robot's reward) and handed out per robot.
+
+- Rewards: `post_step` (VMAS calls it once per step, after the physics step and before it reads
+  rewards) computes the whole team's `[B, N]` rewards and moves the shaping potentials on;
+  `reward(agent)` only reads that agent's column, so asking it again gives the same answer.
+- `info(agent)`: the task metrics of the current state (`step_metrics()`), `[B]` float tensors,
+  the same for every agent (they are team values): `on_goal`, `final_goal_distance`,
+  `robot_collisions` and, in T3, `obstacle_collisions`. The metrics summed over an episode
+  (collisions) are this step's counts here; `VmasTeamEnv` reports their episode sums.
+- `done()`: all False; the tasks have no terminal state, VMAS truncates at `max_steps`.
+- The shared-reward setting is `shared_reward`, or `shared_rew` (VMAS's name) as well.
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -21,6 +30,28 @@ from vmas.simulator.utils import Color
 
 from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
+
+
+def settle_alias(config: Config, name: str, alias: str, default: bool) -> None:
+    """Give both spellings `name` and `alias` of one setting the value the user gave either.
+
+    `None` means "not given": given one, both take its value; given neither, both take
+    `default`; given both, they are left as they are and `check_alias` reports a difference.
+    """
+    values = {getattr(config, key) for key in (name, alias)} - {None}
+    if len(values) <= 1:
+        value = values.pop() if values else default
+        setattr(config, name, value)
+        setattr(config, alias, value)
+
+
+def check_alias(config: Config, name: str, alias: str, path: str) -> None:
+    """One `ConfigError` where `name` and its other spelling `alias` were both given, with different values."""
+    if getattr(config, name) != getattr(config, alias):
+        raise ConfigError(
+            f"{path}.{alias}",
+            f"is another name for {name}; got {name}: {getattr(config, name)} and {alias}: {getattr(config, alias)}",
+        )
 
 
 def grid_offsets(n: int, spacing: float, device: torch.device) -> Tensor:
@@ -50,22 +81,35 @@ class GoToPositionOptions(Config):
     goal_radius: float = setting(0.05, "a robot closer than this is on the goal", gt=0)
     progress_weight: float = setting(10.0, "reward per unit of distance gained towards the goal")
     goal_bonus: float = setting(50.0, "reward per step on the goal")
-    shared_reward: bool = setting(True, "every robot gets the team's summed reward")
+    shared_reward: bool | None = setting(
+        None, "every robot gets the team's summed reward (null: as shared_rew, true if neither is given)"
+    )
+    shared_rew: bool | None = setting(None, "VMAS's name for shared_reward; give either")
     collision_gap: float = setting(0.005, "robots whose surfaces are this close touch", ge=0)
 
+    def __post_init__(self) -> None:
+        settle_alias(self, "shared_reward", "shared_rew", default=True)
+
     def check(self, path: str) -> None:
+        check_alias(self, "shared_reward", "shared_rew", path)
         if len(self.goal) != 2:
             raise ConfigError(f"{path}.goal", f"needs 2 numbers (x, y), got {list(self.goal)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings with the shared-reward setting once, as `shared_reward` (`shared_rew` always equals it)."""
+        out = super().to_dict()
+        del out["shared_rew"]
+        return out
 
 
 class GoToPosition(BaseScenario):
     """T1: every robot drives to one goal.
 
     Per robot: `r_i = progress_weight * (d_i_prev - d_i) + goal_bonus * [d_i < goal_radius]`.
-    With `shared_reward` (default) every robot gets the team sum.
+    With `shared_reward` (default; VMAS's `shared_rew` too) every robot gets the team sum.
 
     Settings: `make_world(..., n_agents=N, options=GoToPositionOptions(...))`, or as keyword
-    arguments (`vmas.make_env(scenario=GoToPosition(), shared_reward=False, ...)`), read through
+    arguments (`vmas.make_env(scenario=GoToPosition(), shared_rew=False, ...)`), read through
     `options_class`.
     """
 
@@ -77,10 +121,9 @@ class GoToPosition(BaseScenario):
             raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
         self.n_agents = n_agents
         options = kwargs.pop("options", None)
-        if options is None:
-            options = parse_config(self.options_class, kwargs, type(self).__name__)
-        elif kwargs:
+        if options is not None and kwargs:
             raise ConfigError(type(self).__name__, "give settings either as options or as keywords, not both")
+        options = parse_config(self.options_class, kwargs if options is None else options, type(self).__name__)
         self.options = options
         # The scenario's methods read its settings as attributes (self.dt, self.goal, ...).
         for f in dataclasses.fields(self.options_class):
@@ -101,7 +144,9 @@ class GoToPosition(BaseScenario):
         world.add_landmark(self.goal_landmark)
         self.add_landmarks(world)
         self._prev: dict[str, Tensor] = {}
-        self._team_reward = torch.zeros(batch_dim, self.n_agents, device=device)
+        # What reward() and info() read: the last step's rewards `[B, N]` and the current metrics `{name: [B]}`.
+        self._rewards = torch.zeros(batch_dim, self.n_agents, device=device)
+        self._info: dict[str, Tensor] = {}
         return world
 
     # Hooks for the tasks that extend this one.
@@ -154,6 +199,12 @@ class GoToPosition(BaseScenario):
                 self._prev[name] = value.clone()
             else:
                 self._prev[name][env_index] = value[env_index]
+        # No step taken yet in the environments reset: reward 0 there.
+        if env_index is None:
+            self._rewards.zero_()
+        else:
+            self._rewards[env_index] = 0.0
+        self._info = self.info_metrics()
 
     def sample_goal(self, default_goal: Tensor) -> Tensor:
         return default_goal
@@ -174,27 +225,34 @@ class GoToPosition(BaseScenario):
         touching.diagonal(dim1=1, dim2=2).fill_(False)
         return touching.sum(dim=-1).float()
 
-    def team_reward(self) -> Tensor:
-        """`[B, N]` per-robot rewards of the step just taken (and updates the potentials)."""
-        terms = self.shaping_terms()
+    def team_reward(self, terms: dict[str, Tensor] | None = None) -> Tensor:
+        """`[B, N]` per-robot rewards of moving from the potentials `_prev` to the current state.
+
+        `terms`: the current `shaping_terms()` (computed when not given). Changes nothing;
+        `post_step` moves the potentials on.
+        """
+        terms = self.shaping_terms() if terms is None else terms
         d = terms["goal_distance"]
         reward = self.progress_weight * (self._prev["goal_distance"] - d)
         reward = reward + self.goal_bonus * (d < self.goal_radius).float()
-        reward = reward + self.extra_reward(terms)
-        self._prev = {k: v.clone() for k, v in terms.items()}
-        return reward
+        return reward + self.extra_reward(terms)
 
     def extra_reward(self, terms: dict[str, Tensor]) -> Tensor:
         return torch.zeros_like(terms["goal_distance"])
 
+    def post_step(self) -> None:
+        """Once per step, after the physics step: the team's rewards `[B, N]` of the step, then the new potentials."""
+        terms = self.shaping_terms()
+        per_robot = self.team_reward(terms)
+        if self.shared_reward:
+            per_robot = per_robot.sum(dim=-1, keepdim=True).expand(-1, self.n_agents).contiguous()
+        self._rewards = per_robot
+        self._prev = {k: v.clone() for k, v in terms.items()}
+        self._info = self.info_metrics()
+
     def reward(self, agent: Agent) -> Tensor:
-        index = agent.team_index
-        if index == 0:
-            per_robot = self.team_reward()
-            if self.shared_reward:
-                per_robot = per_robot.sum(dim=-1, keepdim=True).expand(-1, self.n_agents)
-            self._team_reward = per_robot
-        return self._team_reward[:, index]
+        """`[B]` this agent's reward of the last step (0 where no step was taken since the reset)."""
+        return self._rewards[:, agent.team_index]
 
     def observation(self, agent: Agent) -> Tensor:
         return torch.cat([agent.state.pos, agent.state.vel, self.goal_pos()], dim=-1)
@@ -209,8 +267,17 @@ class GoToPosition(BaseScenario):
             "robot_collisions": (contacts, "sum"),
         }
 
+    def info_metrics(self) -> dict[str, Tensor]:
+        """`step_metrics()` values alone: `{name: [B] float}`."""
+        return {name: value for name, (value, _) in self.step_metrics().items()}
+
     def info(self, agent: Agent) -> dict[str, Tensor]:
-        return {}
+        """The team's metrics of the current state, `{name: [B] float}`, the same for every agent."""
+        return self._info
+
+    def done(self) -> Tensor:
+        """`[B]` all False: no terminal state (VMAS truncates at `max_steps`)."""
+        return torch.zeros(self.world.batch_dim, dtype=torch.bool, device=self.world.device)
 
 
 @dataclass

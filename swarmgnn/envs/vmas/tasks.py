@@ -1,5 +1,10 @@
 """The registered VMAS tasks: each config class is the scenario's settings plus the graph settings
-of `VmasTeamEnv`, and builds the batched env."""
+of `VmasTeamEnv`, and builds the batched env.
+
+Every VMAS task takes its shared-reward setting under either name, `shared_reward` or VMAS's
+`shared_rew`; both read the same value and `to_dict` writes it once (`shared_reward` for the swarm
+tasks, `shared_rew` for navigation), so a written config reads back equal.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +23,8 @@ from swarmgnn.envs.vmas.swarm import (
     GoToPositionOptions,
     ObstacleAvoidance,
     ObstacleAvoidanceOptions,
+    check_alias,
+    settle_alias,
 )
 
 
@@ -73,7 +80,11 @@ class ObstacleAvoidanceTask(ObstacleAvoidanceOptions, VmasGraphSettings):
 
 @dataclass
 class NavigationTask(VmasGraphSettings):
-    """VMAS's own navigation scenario; its settings keep VMAS's names and defaults."""
+    """VMAS's own navigation scenario; its settings keep VMAS's names and defaults.
+
+    The shared-reward setting is VMAS's `shared_rew`; `shared_reward` (the swarm tasks' name) sets
+    it too.
+    """
 
     name: ClassVar[str] = "navigation"
     description: ClassVar[str] = "VMAS's own navigation: each robot to its own goal, lidar, collisions penalized"
@@ -90,10 +101,25 @@ class NavigationTask(VmasGraphSettings):
     agent_radius: float = setting(0.1, "robot radius", gt=0)
     comms_range: float = setting(0.0, "VMAS's own communication range (drawn only)", ge=0)
     n_lidar_rays: int = setting(12, "lidar rays", ge=1, le=10_000)
-    shared_rew: bool = setting(True, "every robot gets the team's reward")
+    shared_rew: bool | None = setting(
+        None, "every robot gets the team's reward (null: as shared_reward, true if neither is given)"
+    )
+    shared_reward: bool | None = setting(None, "swarmgnn's name for shared_rew; give either")
     pos_shaping_factor: float = setting(1.0, "reward per unit of distance gained towards the goal")
     final_reward: float = setting(0.01, "reward when all robots are on their goals")
     agent_collision_penalty: float = setting(-1.0, "reward per collision")
+
+    def __post_init__(self) -> None:
+        settle_alias(self, "shared_rew", "shared_reward", default=True)
+
+    def check(self, path: str) -> None:
+        check_alias(self, "shared_rew", "shared_reward", path)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings with the shared-reward setting once, as `shared_rew` (`shared_reward` always equals it)."""
+        out = super().to_dict()
+        del out["shared_reward"]
+        return out
 
     def scenario_kwargs(self) -> dict[str, Any]:
         own = {f.name for f in dataclasses.fields(VmasGraphSettings)}
