@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import torch
 from torch import Tensor
@@ -61,6 +61,13 @@ class TeamEnv(Protocol):
     """B environments of a team of N robots, stepped in one call.
 
     Finished environments are reset inside `step`. Everything is a tensor on `device`.
+
+    `get_state()` captures everything that decides the env's future given the same actions: the
+    simulated state, the task's variables, step counters, running returns and metric sums, and the
+    env's own random streams. `set_state(state)` on an env built from the same spec (same sizes,
+    options and device) makes its next `step`s give bit-identical observations, rewards, dones and
+    infos to the env the state came from. The state holds tensors (and nested dicts and lists of
+    them) only, so a checkpoint with it loads with `torch.load(weights_only=True)`.
     """
 
     num_envs: int
@@ -77,6 +84,14 @@ class TeamEnv(Protocol):
 
     def state(self) -> dict[str, Tensor]:
         """The full batched state (positions `[B, N, 2]`, goals, obstacles...) for experts and critics."""
+        ...
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything `set_state` needs to continue exactly from here (tensors only)."""
+        ...
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from a `get_state()` of an env of the same spec."""
         ...
 
 

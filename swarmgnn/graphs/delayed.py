@@ -73,6 +73,17 @@ class DelayedAggregation:
     def out_dim(self) -> int:
         return self.levels * self.features
 
+    def state_dict(self) -> dict[str, Tensor]:
+        """The levels of the last step, `levels [B, N, K, F]` (a copy)."""
+        return {"levels": self.state.clone()}
+
+    def load_state_dict(self, state: dict[str, Tensor]) -> None:
+        """Continue from `state_dict()` of an aggregation of the same sizes."""
+        levels = state["levels"]
+        if levels.shape != self.state.shape:
+            raise ValueError(f"delayed levels of shape {tuple(levels.shape)}; this one holds {tuple(self.state.shape)}")
+        self.state = levels.to(device=self.state.device, dtype=self.state.dtype).clone()
+
     def reset(self, mask: Tensor | None = None) -> None:
         """Forget the levels of all environments, or of those where `mask [B]` is set."""
         # Not in place: observations handed out earlier may be views of the state.

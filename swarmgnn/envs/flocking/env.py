@@ -104,6 +104,36 @@ class PointFlockingEnv:
             "accel_scale": full * self.accel_scale,
         }
 
+    def get_state(self) -> dict[str, Any]:
+        """`pos`, `vel` `[B, N, 2]`, the delayed levels (`delay`), the reset generator's state
+        (`generator [S] uint8`), the step counters and the running cost and collision sums `[B]`,
+        and the communication edges of the last observation (`edges [2, E]`). Copies."""
+        return {
+            "pos": self.pos.clone(),
+            "vel": self.vel.clone(),
+            "delay": self.delay.state_dict(),
+            "generator": self.generator.get_state(),
+            "steps": self._steps.clone(),
+            "cost": self._cost.clone(),
+            "collisions": self._collisions.clone(),
+            "edges": self._edges.clone(),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from `get_state()` of an env of the same spec."""
+        if state["pos"].shape != self.pos.shape:
+            have, need = tuple(state["pos"].shape[:2]), tuple(self.pos.shape[:2])
+            raise ValueError(f"a state of (B, N) = {have}; this env has {need}")
+        device = self.device
+        self.pos = state["pos"].to(device).clone()
+        self.vel = state["vel"].to(device).clone()
+        self.delay.load_state_dict(state["delay"])
+        self.generator.set_state(state["generator"])
+        self._steps = state["steps"].to(device).clone()
+        self._cost = state["cost"].to(device).clone()
+        self._collisions = state["collisions"].to(device).clone()
+        self._edges = state["edges"].to(device).clone()
+
     def reset(self, seed: int | None = None) -> Observation:
         if seed is not None:
             self.generator.manual_seed(seed)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator, Mapping
+from typing import Any
 
 import torch
 import vmas
@@ -12,9 +13,15 @@ from vmas.simulator.environment import Environment
 
 from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.seeding import numpy_random_from, numpy_random_state, python_random_from, python_random_state
 from swarmgnn.core.spaces import DiscreteActions
 from swarmgnn.envs.vmas.swarm import GoToPosition
 from swarmgnn.graphs.entity import EntityGraphBuilder
+
+# The physical state VMAS keeps per entity (agents add the communication, force and torque) and
+# per agent action; None where a scenario does not use it.
+ENTITY_STATE = ("pos", "vel", "rot", "ang_vel", "c", "force", "torque")
+ACTION_STATE = ("u", "c")
 
 
 class VmasTeamEnv:
@@ -122,9 +129,69 @@ class VmasTeamEnv:
     def state(self) -> dict[str, Tensor]:
         return self.scenario.team_state()
 
+    def get_state(self) -> dict[str, Any]:
+        """Everything that decides the next steps, as copies:
+
+        - `entities`: per VMAS entity (in the world's order, with its `name`): its physical `state`
+          (`pos`, `vel` `[B, 2]`, `rot`, `ang_vel` `[B, 1]`; agents' `c`, `force`, `torque`), an agent's
+          last `action` (`u`, `c`), and the tensors a scenario keeps on the entity (`attributes`:
+          e.g. navigation's `pos_shaping [B]`);
+        - `scenario`: the scenario's tensor attributes and dicts of tensors (the goal, obstacle and
+          start positions live on the entities; here: the reward potentials `_prev`, the team
+          reward of the step, navigation's reward terms);
+        - `vmas_steps [B]`, VMAS's own step counter; `steps [B]`, `return [B]`, `sums {metric: [B]}`,
+          the adapter's counters and running sums;
+        - `rng`: this env's VMAS random state (torch `[S] uint8`, numpy and python as tensors).
+        """
+        entities = []
+        for entity in self.scenario.world.entities:
+            item: dict[str, Any] = {"name": entity.name, "state": _fields(entity.state, ENTITY_STATE)}
+            if getattr(entity, "action", None) is not None:
+                item["action"] = _fields(entity.action, ACTION_STATE)
+            item["attributes"] = _tensor_attributes(entity, public=True)
+            entities.append(item)
+        torch_state, numpy_state, python_state = self._rng_state
+        return {
+            "entities": entities,
+            "scenario": _tensor_attributes(self.scenario, public=False),
+            "vmas_steps": self.env.steps.clone(),
+            "steps": self._steps.clone(),
+            "return": self._return.clone(),
+            "sums": {name: value.clone() for name, value in self._sums.items()},
+            "rng": {
+                "torch": torch_state.clone(),
+                "numpy": numpy_random_state(numpy_state),
+                "python": python_random_state(python_state),
+            },
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from `get_state()` of an env of the same spec (same scenario, sizes, options)."""
+        entities = self.scenario.world.entities
+        names = [item["name"] for item in state["entities"]]
+        if names != [entity.name for entity in entities]:
+            raise ValueError(f"a state of the entities {names}; this env has {[e.name for e in entities]}")
+        device = self.device
+        for entity, item in zip(entities, state["entities"], strict=True):
+            for name, value in item["state"].items():
+                setattr(entity.state, name, value.to(device).clone())
+            for name, value in item.get("action", {}).items():
+                setattr(entity.action, name, value.to(device).clone())
+            for name, value in item["attributes"].items():
+                setattr(entity, name, _copy(value, device))
+        for name, value in state["scenario"].items():
+            setattr(self.scenario, name, _copy(value, device))
+        self.env.steps = state["vmas_steps"].to(device).clone()
+        self._steps = state["steps"].to(device).clone()
+        self._return = state["return"].to(device).clone()
+        self._sums = {name: state["sums"][name].to(device).clone() for name in self.metric_names}
+        rng = state["rng"]
+        self._rng_state = [rng["torch"].clone(), numpy_random_from(rng["numpy"]), python_random_from(rng["python"])]
+
     def step(self, actions: Tensor) -> StepResult:
         """Step all B environments with `actions [B, N]` (int, in [0, 9))."""
-        agent_obs, rewards, _, _ = self.env.step(list(actions.unsqueeze(-1).unbind(dim=1)))
+        with self._own_rng():  # whatever a scenario draws in a step comes from this env's stream
+            agent_obs, rewards, _, _ = self.env.step(list(actions.unsqueeze(-1).unbind(dim=1)))
         reward = torch.stack(rewards, dim=1)
         team_reward = reward[:, 0] if self.scenario.shared_reward else reward.sum(dim=-1)
         self._steps += 1
@@ -164,3 +231,29 @@ class VmasTeamEnv:
         for value in self._sums.values():
             value[done] = 0
         return self._observe(agent_obs)
+
+
+def _fields(obj: object, names: tuple[str, ...]) -> dict[str, Tensor]:
+    """Copies of the tensors `obj.NAME` for the `names` it has set (not None)."""
+    values = {name: getattr(obj, name, None) for name in names}
+    return {name: value.clone() for name, value in values.items() if isinstance(value, Tensor)}
+
+
+def _tensor_attributes(obj: object, public: bool) -> dict[str, Tensor | dict[str, Tensor]]:
+    """Copies of `obj`'s own attributes that are tensors or dicts of tensors (with `public`, only
+    those whose names do not start with `_`: VMAS's own entity internals are its constants)."""
+    out: dict[str, Tensor | dict[str, Tensor]] = {}
+    for name, value in vars(obj).items():
+        if public and name.startswith("_"):
+            continue
+        if isinstance(value, Tensor):
+            out[name] = value.clone()
+        elif isinstance(value, dict) and value and all(isinstance(v, Tensor) for v in value.values()):
+            out[name] = {str(k): v.clone() for k, v in value.items()}
+    return out
+
+
+def _copy(value: Tensor | dict[str, Tensor], device: torch.device) -> Tensor | dict[str, Tensor]:
+    if isinstance(value, Tensor):
+        return value.to(device).clone()
+    return {k: v.to(device).clone() for k, v in value.items()}
