@@ -22,7 +22,8 @@ from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.config import parse_config, setting
 from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.core.learner import IterationStats, Learner
+from swarmgnn.core.learner import IterationStats, Learner, tensors_to
+from swarmgnn.core.seeding import generator_state_of, set_generator_state_of
 
 
 @dataclass
@@ -218,13 +219,23 @@ class DQN(Learner):
             self.target_syncs = due
 
     def state_dict(self) -> dict[str, object]:
-        return {
+        """Weights, optimizer, replay buffer, counters (epsilon is a function of `transitions`), the
+        observation to act on next (`obs`), the n-step window and its expert flags, and the
+        exploration expert's generator where it has one."""
+        state: dict[str, object] = {
             "q_net": self.q_net.state_dict(),
             "target_net": self.target_net.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "buffer": self.buffer.state_dict(),
             "counters": {"transitions": self.transitions, "updates": self.updates, "target_syncs": self.target_syncs},
+            "window": self.window.state_dict(),
+            "expert_taken": list(self._expert_taken),
         }
+        if self.obs is not None:
+            state["obs"] = self.obs
+        if (expert_generator := generator_state_of(self.expert)) is not None:
+            state["expert_generator"] = expert_generator
+        return state
 
     def load_state_dict(self, state: dict[str, object]) -> None:
         self.q_net.load_state_dict(state["q_net"])  # type: ignore[arg-type]
@@ -239,6 +250,12 @@ class DQN(Learner):
         self.transitions = int(counters["transitions"])  # type: ignore[index]
         self.updates = int(counters["updates"])  # type: ignore[index]
         self.target_syncs = int(counters["target_syncs"])  # type: ignore[index]
+        device = self.env.device
+        # A checkpoint without them (written before they were saved) needs `start` to act again.
+        self.obs = tensors_to(state["obs"], device) if "obs" in state else None
+        self.window.load_state_dict(tensors_to(state.get("window", {"steps": []}), device))
+        self._expert_taken = tensors_to(list(state.get("expert_taken", [])), device)  # type: ignore[call-overload]
+        set_generator_state_of(self.expert, state.get("expert_generator"))  # type: ignore[arg-type]
 
 
 def margin_loss(q_all: Tensor, expert_actions: Tensor, mask: Tensor, margin: float) -> Tensor:

@@ -28,7 +28,8 @@ from swarmgnn.core.config import parse_config, setting
 from swarmgnn.core.env import Expert, Observation, StepResult, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.core.learner import IterationStats, Learner
+from swarmgnn.core.learner import IterationStats, Learner, tensors_to
+from swarmgnn.core.seeding import generator_state_of, set_generator_state_of
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
 
 MIXTURES = ("env", "robot")
@@ -132,13 +133,20 @@ class _Imitation(Learner):
         return IterationStats(episodes=episodes, loss=loss, values=values)
 
     def _common_state(self) -> dict[str, object]:
-        return {
+        """Weights, optimizer, label buffer, the minibatch (and mixture) generator, counters, the
+        observation to act on next (`obs`) and the expert's generator where it has one."""
+        state: dict[str, object] = {
             "policy": self.policy.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "buffer": self.buffer.state_dict(),
             "generator": self.generator.get_state(),
             "counters": {"transitions": self.transitions, "updates": self.updates, "expert_labels": self.expert_labels},
         }
+        if self.obs is not None:
+            state["obs"] = self.obs
+        if (expert_generator := generator_state_of(getattr(self, "expert", None))) is not None:
+            state["expert_generator"] = expert_generator
+        return state
 
     def _load_common(self, state: dict[str, object]) -> None:
         self.policy.load_state_dict(state["policy"])  # type: ignore[arg-type]
@@ -149,6 +157,9 @@ class _Imitation(Learner):
         self.transitions = int(counters["transitions"])  # type: ignore[index]
         self.updates = int(counters["updates"])  # type: ignore[index]
         self.expert_labels = int(counters["expert_labels"])  # type: ignore[index]
+        # A checkpoint without it (written before it was saved) needs `start` to act again.
+        self.obs = tensors_to(state["obs"], self.env.device) if "obs" in state else None
+        set_generator_state_of(getattr(self, "expert", None), state.get("expert_generator"))  # type: ignore[arg-type]
 
 
 # --- behaviour cloning -------------------------------------------------------------------

@@ -32,7 +32,7 @@ from swarmgnn.algos.rollout import Rollout, collect, gae
 from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.config import parse_config, setting
 from swarmgnn.core.env import Expert, Observation, TeamEnv
-from swarmgnn.core.learner import IterationStats, Learner
+from swarmgnn.core.learner import IterationStats, Learner, tensors_to
 
 LR_SCHEDULES = ("constant", "linear")
 
@@ -214,11 +214,16 @@ class PPO(Learner):
         return {k: v / max(count, 1) for k, v in sums.items()}
 
     def state_dict(self) -> dict[str, object]:
-        return {
+        """Weights, optimizer, counters (the learning rate is a function of `transitions`) and the
+        observation the next rollout starts from (`obs`)."""
+        state: dict[str, object] = {
             "policy": self.policy.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "counters": {"transitions": self.transitions, "updates": self.updates},
         }
+        if self.obs is not None:
+            state["obs"] = self.obs
+        return state
 
     def load_state_dict(self, state: dict[str, object]) -> None:
         self.policy.load_state_dict(state["policy"])  # type: ignore[arg-type]
@@ -226,3 +231,5 @@ class PPO(Learner):
         counters = state["counters"]
         self.transitions = int(counters["transitions"])  # type: ignore[index]
         self.updates = int(counters["updates"])  # type: ignore[index]
+        # A checkpoint without it (written before it was saved) needs `start` to act again.
+        self.obs = tensors_to(state["obs"], self.env.device) if "obs" in state else None

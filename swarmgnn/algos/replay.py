@@ -90,6 +90,18 @@ class NStepWindow:
     def clear(self) -> None:
         self.steps = []
 
+    def state_dict(self) -> dict[str, object]:
+        """The held steps, oldest first: each `{obs, actions, rewards, final_obs, terminated, done}`."""
+        fields = ("obs", "actions", "rewards", "final_obs", "terminated", "done")
+        return {"steps": [dict(zip(fields, step, strict=True)) for step in self.steps]}
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        steps: list[dict[str, object]] = state["steps"]  # type: ignore[assignment]
+        self.steps = [
+            (s["obs"], s["actions"], s["rewards"], s["final_obs"], s["terminated"], s["done"])  # type: ignore[misc]
+            for s in steps
+        ]
+
     def push(
         self,
         obs: Observation,

@@ -51,10 +51,24 @@ class TensorRing:
         return self.size
 
     def state_dict(self) -> dict[str, object]:
-        return {"storage": dict(self.storage), "position": self.position, "size": self.size}
+        """`storage {key: [R, ...]}`, `position`, `size`: the rows written so far (R = `size` until the
+        ring is full, so a part-filled ring saves only its filled part; then R = `capacity`)."""
+        if self.size < self.capacity:  # not yet wrapped: the rows are 0..size-1 (copies, so no more is saved)
+            storage = {k: v[: self.size].clone() for k, v in self.storage.items()}
+        else:
+            storage = dict(self.storage)
+        return {"storage": storage, "position": self.position, "size": self.size}
 
     def load_state_dict(self, state: dict[str, object]) -> None:
-        self.storage = {k: v.to(self.device) for k, v in state["storage"].items()}  # type: ignore[union-attr]
+        storage: dict[str, Tensor] = state["storage"]  # type: ignore[assignment]
+        self.storage = {}
+        for key, value in storage.items():
+            value = value.to(self.device)
+            if value.shape[0] < self.capacity:  # a part-filled ring: the unwritten rows are zeros, as written
+                full = torch.zeros((self.capacity, *value.shape[1:]), dtype=value.dtype, device=self.device)
+                full[: value.shape[0]] = value
+                value = full
+            self.storage[key] = value
         self.position = int(state["position"])  # type: ignore[arg-type]
         self.size = int(state["size"])  # type: ignore[arg-type]
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+import torch
 from torch import Tensor, nn
 
 
@@ -33,8 +34,14 @@ class Learner(Protocol):
 
     `start(seed)` resets the environments; every `iterate()` then collects experience (one
     batched step or one rollout of B environments) and takes the gradient steps due, and
-    reports them as `IterationStats`. `state_dict()` holds everything a resumed run needs
-    (weights, optimizer, buffers, counters).
+    reports them as `IterationStats`.
+
+    `state_dict()` is complete: weights, optimizer, buffers, counters, the observation to act on
+    next, any window of steps not yet stored, the learner's own `torch.Generator`s and its expert's.
+    `load_state_dict` into a learner built from the same config (with the env's state restored
+    by `TeamEnv.set_state` and the global streams by `seeding.set_rng_state`) continues exactly,
+    without `start`: its next `iterate()` gives what the original's would have. The state holds
+    tensors, numbers and nested dicts and lists of them (`torch.load(weights_only=True)` reads it).
 
     Attributes:
         transitions: environment transitions collected so far (a batched step of B environments is B).
@@ -59,3 +66,14 @@ class Learner(Protocol):
     def state_dict(self) -> dict[str, Any]: ...
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+def tensors_to(value: Any, device: torch.device | str) -> Any:
+    """`value` with every tensor in it (nested in dicts, lists and tuples) moved to `device`."""
+    if isinstance(value, Tensor):
+        return value.to(device)
+    if isinstance(value, dict):
+        return {k: tensors_to(v, device) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(tensors_to(v, device) for v in value)
+    return value
