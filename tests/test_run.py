@@ -1,5 +1,6 @@
 """The run loop's parts: every learner satisfies the `Learner` protocol and reports `IterationStats`;
-a `Run`'s steps write the run folder's layout; a resumed run continues the counters."""
+a `Run`'s steps write the run folder's layout; a resumed run continues the counters (tests/test_resume.py:
+it continues exactly)."""
 
 from __future__ import annotations
 
@@ -122,11 +123,13 @@ def test_a_resumed_run_continues_the_counters(tmp_path: Path) -> None:
 
     resumed = Run(tiny(total=320), run_dir, show_progress=False)
     resumed.build()
-    resumed.resume()
+    resumed.resume()  # restores everything: no start(), no fresh episodes
     assert resumed.learner.transitions == 160 and resumed.learner.updates == updates
     assert resumed.episodes == episodes and resumed.best_validation == first.best_validation
     assert resumed.wall_before > 0
-    resumed.start()
+    assert (resumed.last_row, resumed.last_validation, resumed.last_checkpoint) == (160, 160, 160)
+    for key, value in first.learner.obs.items():  # the observation the first run would have acted on next
+        assert torch.equal(resumed.learner.obs[key], value)
     while not resumed.row_due():
         resumed.iterate()
     row = resumed.log_row()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import platform
 from pathlib import Path
 from typing import Any
@@ -11,6 +10,7 @@ import torch
 
 import swarmgnn
 from swarmgnn.core.errors import RunError, SwarmgnnError
+from swarmgnn.experiment.files import write_atomic_with
 
 FORMAT = "swarmgnn-checkpoint/1"
 
@@ -29,15 +29,14 @@ def versions() -> dict[str, str]:
 
 
 def save_checkpoint(path: Path, meta: dict[str, Any], payload: dict[str, Any]) -> None:
-    """Write `{format, meta, payload}` to `path` atomically (temp file, then rename).
+    """Write `{format, meta, payload}` to `path` atomically (a temporary file, fsynced, renamed
+    over `path`: a kill leaves the old checkpoint or the new one).
 
     `meta` holds plain values only (names, sizes, options, versions); `payload` holds
     tensors and state dicts. Both load with `torch.load(weights_only=True)`.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"format": FORMAT, "meta": meta, "payload": payload}, tmp)
-    os.replace(tmp, path)
+    data = {"format": FORMAT, "meta": meta, "payload": payload}
+    write_atomic_with(path, lambda f: torch.save(data, f))
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

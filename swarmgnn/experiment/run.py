@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from swarmgnn.experiment.build import build_learner, build_policy_net, build_tas
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint, save_checkpoint, versions
 from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
 from swarmgnn.experiment.evaluate import greedy_policy, policy_weights, run_episodes
+from swarmgnn.experiment.files import write_atomic
 from swarmgnn.experiment.layout import CHECKPOINT, RunLayout
 from swarmgnn.experiment.metrics import MetricsLogger
 
@@ -68,6 +70,17 @@ class Validation:
 
     episode_return: float
     metrics: dict[str, float]  # by task metric name (without the `metric/` prefix)
+
+    def state_dict(self) -> dict[str, Any]:
+        """`episode_return []` and `metrics {name: []}` as float64 tensors (exact)."""
+        return {
+            "episode_return": _exact(self.episode_return),
+            "metrics": {k: _exact(v) for k, v in self.metrics.items()},
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> Validation:
+        return cls(float(state["episode_return"]), {k: float(v) for k, v in state["metrics"].items()})
 
 
 def validate_policy(net: nn.Module, env: TeamEnv, seed: int) -> Validation:
@@ -116,6 +129,29 @@ class RowStats:
                 self.metrics[name].extend(stats.episodes[f"metric/{name}"].float().tolist())
         return int(returns.numel())
 
+    def state_dict(self) -> dict[str, Any]:
+        """What the next row will average, as float64 tensors (exact): `returns [n]`, `metrics
+        {name: [n]}`, `losses [m]`, `values {key: [k]}`, `epsilon []`."""
+        return {
+            "returns": _exact(self.returns),
+            "metrics": {name: _exact(v) for name, v in self.metrics.items()},
+            "losses": _exact(self.losses),
+            "values": {key: _exact(v) for key, v in self.values.items()},
+            "epsilon": _exact(self.epsilon),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.clear()
+        self.returns = state["returns"].tolist()
+        self.losses = state["losses"].tolist()
+        self.epsilon = float(state["epsilon"])
+        for name in self.metric_names:
+            if name in state["metrics"]:
+                self.metrics[name] = state["metrics"][name].tolist()
+        for key in self.log_keys:
+            if key in state["values"]:
+                self.values[key] = state["values"][key].tolist()
+
     def means(self) -> dict[str, float]:
         """The row's `episode_return`, `loss`, `epsilon` (the latest), `metric/NAME` and log-key
         columns: each the mean since the last `clear`, NaN where nothing came."""
@@ -128,10 +164,17 @@ class RowStats:
 class Run:
     """One training run of `config` into the folder `run_dir`.
 
-    `train()` builds the task, network and learner, restores the last checkpoint when resuming
-    (else loads `train.init_from`), starts the learner, then iterates it until
-    `train.total_transitions`, validating, logging a metrics row and checkpointing every so many
-    transitions, and writes a final checkpoint and the train summary.
+    `train()` builds the task, network and learner; a fresh run loads `train.init_from`, starts
+    the learner and writes a checkpoint at once (so a run killed at any point after that can
+    resume), a resumed run restores the last checkpoint instead. It then iterates the learner
+    until `train.total_transitions`, validating, logging a metrics row and checkpointing every so
+    many transitions, and writes a final checkpoint and the train summary.
+
+    A checkpoint holds all that decides what comes next: the learner's complete state, the
+    training env's state, every global random stream, the run's pending row (`RowStats`), the
+    latest validation not yet logged, the marks of the periodic steps, the episode count and
+    the best validation. A resumed run continues exactly: its metrics rows (but the timing
+    columns) and weights are those of the run that was never interrupted.
     """
 
     # set by build()
@@ -140,11 +183,12 @@ class Run:
     net: nn.Module
     learner: Learner
     meta: dict[str, Any]  # what every checkpoint records to rebuild (and to check) the model
-    # set by start()
+    # set by start() or resume()
     row: RowStats
     logger: MetricsLogger
     validation_env: TeamEnv | None
     started: float  # perf_counter() when this session's loop started
+    started_transitions: int  # the learner's transitions then
     last_validation: int  # the learner's transitions at the latest validation, row and checkpoint
     last_row: int
     last_checkpoint: int
@@ -167,13 +211,19 @@ class Run:
         """Train to `train.total_transitions`; with `resume`, continue from the last checkpoint.
         Returns the train summary (transitions, episodes, wall time)."""
         self.build()
+        self.remove_stale_temporaries()
         if resume:
             self.resume()
-        elif self.config.train.init_from:
-            init_policy_from(self.learner.policy_net, Path(self.config.train.init_from))
-        self.start()
+            self.write_config()
+        else:
+            if self.config.train.init_from:
+                init_policy_from(self.learner.policy_net, Path(self.config.train.init_from))
+            self.start()
+            self.write_config()
+            self.checkpoint()
         total = self.config.train.total_transitions
-        with self._progress_bar() as bar:
+        plain = self.show_progress and not sys.stdout.isatty()  # a log file gets one line per row, not a bar
+        with self._progress_bar(enabled=self.show_progress and not plain) as bar:
             task = bar.add_task(self.config.name, total=total, completed=self.learner.transitions, ret="-")
             while self.learner.transitions < total:
                 self.iterate()
@@ -183,6 +233,8 @@ class Run:
                     row = self.log_row()
                     if not math.isnan(row["episode_return"]):
                         bar.update(task, ret=f"{row['episode_return']:.1f}")
+                    if plain:
+                        print(self.progress_line(row), flush=True)
                 if self.checkpoint_due():
                     self.checkpoint()
                 bar.update(task, completed=self.learner.transitions)
@@ -192,13 +244,11 @@ class Run:
     # --- the steps --------------------------------------------------------------------------
 
     def build(self) -> None:
-        """Write the config into the run folder, seed everything, and build the task, the
-        network, the learner and the checkpoint metadata."""
+        """Seed everything, and build the task, the network, the learner and the checkpoint
+        metadata. Writes nothing (`write_config` does, once the run is known to go ahead)."""
         config = self.config
         self.device = resolve_device(config.device)
         torch.set_num_threads(config.threads)
-        self.layout.root.mkdir(parents=True, exist_ok=True)
-        self.layout.config.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
         seed_everything(config.seed)
         self.env = build_task(config.task, seed=config.seed, device=self.device)
         self.net = build_policy_net(config, self.env)
@@ -207,37 +257,71 @@ class Run:
             raise RunError(f"learner: {type(self.learner).__name__} does not satisfy the Learner protocol")
         self.meta = {**model_meta(config, self.env), "config": config.to_dict(), "versions": versions()}
 
+    def remove_stale_temporaries(self) -> None:
+        """Delete the temporary files an atomic write of a killed session left in the run folder
+        (`.NAME.PID.tmp` beside config.yaml, metrics.csv, the checkpoints and the summary)."""
+        for folder in (self.layout.root, self.layout.last_checkpoint.parent):
+            for path in folder.glob(".*.tmp") if folder.is_dir() else ():
+                path.unlink(missing_ok=True)
+
+    def write_config(self) -> None:
+        """Write the run's config into its folder (atomically)."""
+        self.layout.root.mkdir(parents=True, exist_ok=True)
+        write_atomic(self.layout.config, yaml.safe_dump(self.config.to_dict(), sort_keys=False))
+
+    def start(self) -> None:
+        """A fresh run: start the learner's episodes, open the metrics, build the validation
+        environments and start the clocks and the periodic steps' marks at the learner's transitions."""
+        self.learner.start(self.config.seed)
+        self._open(keep_until=None)
+        self.last_validation = self.last_row = self.last_checkpoint = self.learner.transitions
+
     def resume(self) -> None:
-        """Restore the last checkpoint: the learner's state (weights, optimizer, buffers, its
-        counters), the random streams, and the run's episode count, clock and best validation."""
+        """Continue from the last checkpoint: once it is found to fit this run, open the metrics
+        (dropping rows logged after it), build the validation environments, then restore the
+        learner's state, the env's, every random stream, the pending row and validation, the
+        periodic steps' marks, and the run's episode count, clock and best validation."""
         path = self.layout.last_checkpoint
         data = load_checkpoint(path)
         check_compatible(data["meta"], self.meta, path)
-        self.learner.load_state_dict(data["payload"]["learner"])
-        set_rng_state(data["payload"]["rng"])
-        progress = data["meta"]["progress"]
+        payload, progress = data["payload"], data["meta"]["progress"]
+        transitions = int(progress["transitions"])
+        # Built before the random streams are restored, so that whatever building draws is overwritten.
+        self._open(keep_until=transitions)
+        self.learner.load_state_dict(payload["learner"])
         self.episodes = int(progress["episodes"])
         self.wall_before = float(progress["wall_time"])
         self.best_validation = float(progress.get("best_validation", float("-inf")))
         self.resumed = True
+        if "env" in payload and "run" in payload:
+            self.env.set_state(payload["env"])
+            set_rng_state(payload["rng"])
+            state = payload["run"]
+            self.row.load_state_dict(state["row"])
+            self.validation = Validation.from_state(state["validation"]) if "validation" in state else None
+            self.last_row, self.last_validation = int(state["last_row"]), int(state["last_validation"])
+            self.last_checkpoint = int(state["last_checkpoint"])
+        else:  # a checkpoint of a version that saved no env state: fresh episodes, seeded by progress
+            set_rng_state(payload["rng"])
+            self.learner.start(self.config.seed + transitions)
+            self.last_validation = self.last_row = self.last_checkpoint = transitions
+        self.started_transitions = self.row_transitions = self.learner.transitions
 
-    def start(self) -> None:
-        """Start the learner's episodes, open the metrics, build the validation environments
-        and start the clocks and the periodic steps' marks at the learner's transitions."""
+    def _open(self, keep_until: int | None) -> None:
+        """The row accumulator, the metrics (keeping the rows up to `keep_until` transitions when
+        resuming), the validation environments and this session's clocks."""
         config, learner = self.config, self.learner
-        # A resumed run starts fresh episodes, seeded by how far it got.
-        learner.start(config.seed + learner.transitions)
         self.row = RowStats(tuple(self.env.metric_names), tuple(learner.log_keys))
         columns = metrics_columns(self.row.metric_names, self.row.log_keys)
-        self.logger = MetricsLogger(self.layout.root, columns, keep_until=learner.transitions if self.resumed else None)
+        self.logger = MetricsLogger(self.layout.root, columns, keep_until=keep_until)
         self.validation_env = None
         if config.train.validate_every:
+            # Each validation resets it with its own seed, so its state between validations never matters.
             self.validation_env = build_task(
                 config.task, seed=config.seed, device=self.device, num_envs=config.train.validate_episodes
             )
-        self.started = time.perf_counter()
-        self.last_validation = self.last_row = self.last_checkpoint = learner.transitions
-        self.row_clock, self.row_transitions = time.perf_counter(), learner.transitions
+        self.started = self.row_clock = time.perf_counter()
+        self.started_transitions = self.row_transitions = learner.transitions
 
     def iterate(self) -> IterationStats:
         """One learner iteration; its stats go into the next metrics row."""
@@ -279,25 +363,39 @@ class Run:
         return row
 
     def checkpoint(self, best: bool = False) -> None:
-        """Save the learner's state, the random streams and the run's progress to last.pt (or,
-        with `best`, to best.pt)."""
+        """Save the learner's state, the env's, the random streams and the run's progress and
+        pending row to last.pt (or, with `best`, to best.pt). Draws no random numbers."""
+        transitions = self.learner.transitions
         progress = {
-            "transitions": self.learner.transitions,
+            "transitions": transitions,
             "episodes": self.episodes,
             "wall_time": self.wall_time(),
             "best_validation": self.best_validation,
         }
-        payload = {"learner": self.learner.state_dict(), "rng": rng_state()}
+        run_state: dict[str, Any] = {
+            "row": self.row.state_dict(),
+            "last_row": self.last_row,
+            "last_validation": self.last_validation,
+            "last_checkpoint": self.last_checkpoint if best else transitions,
+        }
+        if self.validation is not None:
+            run_state["validation"] = self.validation.state_dict()
+        payload = {
+            "learner": self.learner.state_dict(),
+            "env": self.env.get_state(),
+            "rng": rng_state(),
+            "run": run_state,
+        }
         path = self.layout.best_checkpoint if best else self.layout.last_checkpoint
         save_checkpoint(path, {**self.meta, "progress": progress}, payload)
         if not best:
-            self.last_checkpoint = self.learner.transitions
+            self.last_checkpoint = transitions
 
     def finish(self) -> dict[str, Any]:
         """Close the metrics and write the train summary; returns it."""
         self.logger.close()
         summary = {"transitions": self.learner.transitions, "episodes": self.episodes, "wall_time": self.wall_time()}
-        self.layout.train_summary.write_text(json.dumps(summary, indent=2))
+        write_atomic(self.layout.train_summary, json.dumps(summary, indent=2))
         return summary
 
     # --- when the periodic steps are due ----------------------------------------------------
@@ -317,16 +415,49 @@ class Run:
         """Seconds the run has trained, over all its sessions."""
         return self.wall_before + time.perf_counter() - self.started
 
-    def _progress_bar(self) -> Progress:
+    # --- progress ---------------------------------------------------------------------------
+
+    def progress_line(self, row: dict[str, float]) -> str:
+        """One plain line for a metrics row: transitions of the total, the row's episode return,
+        its env-steps/s and the time left at this session's mean rate."""
+        total, transitions = self.config.train.total_transitions, int(row["transitions"])
+        elapsed = time.perf_counter() - self.started
+        rate = (transitions - self.started_transitions) / elapsed if elapsed > 0 else 0.0
+        eta = (total - transitions) / rate if rate > 0 else math.inf
+        ret = row["episode_return"]
+        return (
+            f"{self.config.name} {transitions}/{total} ({100 * transitions / total:.0f}%)"
+            f"  return {'-' if math.isnan(ret) else f'{ret:.1f}'}"
+            f"  {row['env_steps_per_s']:.0f} env-steps/s  ETA {_duration(eta)}"
+        )
+
+    def _progress_bar(self, enabled: bool) -> Progress:
         return Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("return {task.fields[ret]}"),
             TimeRemainingColumn(),
-            disable=not self.show_progress,
+            disable=not enabled,
         )
 
 
 def _mean(values: list[float]) -> float:
     return sum(values) / len(values) if values else NAN
+
+
+def _exact(values: float | list[float]) -> torch.Tensor:
+    """Python floats as a float64 tensor (every value as it is)."""
+    return torch.tensor(values, dtype=torch.float64)
+
+
+def _duration(seconds: float) -> str:
+    """`1h 02m`, `3m 05s` or `12s`."""
+    if not math.isfinite(seconds):
+        return "?"
+    seconds = max(0, round(seconds))
+    hours, rest = divmod(seconds, 3600)
+    minutes, secs = divmod(rest, 60)
+    if hours:
+        return f"{hours}h {minutes:02d}m"
+    return f"{minutes}m {secs:02d}s" if minutes else f"{secs}s"
