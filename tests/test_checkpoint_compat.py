@@ -4,7 +4,9 @@
 (DQN + gat_q on go_to_position, PPO + actor_critic MAPPO on go_to_position, DAgger +
 delayed_filter on point_flocking): each run's `config.yaml`, its `checkpoints/last.pt` (payload
 trimmed to the acting network; the metadata as written) and `eval/expected.json`, the output of
-`swarmgnn eval RUN --no-baselines` at the time.
+`swarmgnn eval RUN --no-baselines` at the time. The flocking run was trained on neighbour features
+averaged over the neighbours, so its config.yaml says `features: mean` (point_flocking's default
+is gym-flock's sum).
 """
 
 import json

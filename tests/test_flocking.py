@@ -23,8 +23,8 @@ from swarmgnn.experts.flocking import (
     consensus_all,
     dense_potential_sum,
     potential,
-    strict_radius_edges,
 )
+from swarmgnn.graphs import open_radius_edges
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step, normalized_adjacency
 
 
@@ -293,7 +293,7 @@ def test_experts_and_features_match_gym_flock_on_its_recorded_states(run: str) -
     ):
         state = torch.from_numpy(x).unsqueeze(0)
         pos, vel = state[..., :2], state[..., 2:]
-        edges = strict_radius_edges(pos, radius)
+        edges = open_radius_edges(pos, radius)
         features = local_features(pos, vel, edges, aggregation="sum")[0].numpy()
         np.testing.assert_allclose(features, observation, rtol=1e-12, atol=1e-12)
         team = {"pos": pos, "vel": vel, "comm_radius": torch.tensor([radius]), "accel_scale": torch.tensor([10.0])}
@@ -301,3 +301,43 @@ def test_experts_and_features_match_gym_flock_on_its_recorded_states(run: str) -
             if given_edges is not None:
                 team["comm_edges"] = given_edges
             np.testing.assert_allclose(expert.act(team)[0].numpy(), action, rtol=1e-9, atol=1e-12)
+
+
+# Largest deviation allowed, relative to the largest magnitude of each recorded array (cost: to each
+# step's cost). Measured over the 12 recorded runs: float64 within 2e-14, float32 within 3e-3
+# (states 9e-4, actions 2e-3, features 9e-4, cost 6e-5 after 100 steps).
+TRAJECTORY_TOLERANCE = {"float64": (1e-9, 1e-9), "float32": (5e-3, 5e-4)}
+
+
+def _close(mine: np.ndarray, reference: np.ndarray, tolerance: float) -> None:
+    scale = max(1.0, float(np.abs(reference).max()))
+    assert float(np.abs(mine - reference).max()) <= tolerance * scale
+
+
+@pytest.mark.parametrize("dtype", sorted(TRAJECTORY_TOLERANCE))
+@pytest.mark.parametrize("run", REFERENCE_RUNS)
+def test_trajectories_from_gym_flocks_starts_match_it(run: str, dtype: str) -> None:
+    """From each recorded start, swarmgnn's env driven by swarmgnn's expert follows gym-flock's
+    trajectory: states, features and actions at the snapshots, the cost at every step."""
+    tolerance, cost_tolerance = TRAJECTORY_TOLERANCE[dtype]
+    x0 = torch.from_numpy(REFERENCE[f"{run}/x0"]).unsqueeze(0)
+    radius = float(REFERENCE["comm_radius"])
+    env = make_task("point_flocking", num_envs=1, n_agents=x0.shape[1], comm_range=radius, levels=1, dtype=dtype)
+    expert = EXPERTS.get("flocking_central" if "/central/" in run else "flocking_local")(env.action_space, 0)
+    obs = env.reset_to(x0[..., :2], x0[..., 2:])
+    snapshots = [int(t) for t in REFERENCE["snapshots"]]
+    costs = []
+    for t in range(snapshots[-1] + 1):
+        actions = expert.act(env.state())
+        if t in snapshots:
+            k = snapshots.index(t)
+            state = torch.cat([env.state()["pos"], env.state()["vel"]], dim=-1)[0].double().numpy()
+            _close(state, REFERENCE[f"{run}/states"][k], tolerance)
+            _close(obs["x"][0].double().numpy(), REFERENCE[f"{run}/observations"][k], tolerance)
+            _close(actions[0].double().numpy(), REFERENCE[f"{run}/actions"][k], tolerance)
+        if t == snapshots[-1]:
+            break
+        result = env.step(actions)
+        obs = result.obs
+        costs.append(float(-result.info["team_reward"][0]))
+    np.testing.assert_allclose(costs, REFERENCE[f"{run}/costs"], rtol=cost_tolerance)

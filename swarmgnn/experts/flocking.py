@@ -33,7 +33,7 @@ from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
-from swarmgnn.graphs import radius_edges
+from swarmgnn.graphs import open_radius_edges, radius_edges
 
 CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 
@@ -89,20 +89,13 @@ def _potential_edges(state: dict[str, Tensor], cutoff: str) -> tuple[Tensor, Ten
     pos, radius = state["pos"], float(state["comm_radius"][0])
     edges = state.get("comm_edges")
     if cutoff == "radius":
-        return (edges if edges is not None else strict_radius_edges(pos, radius)), None
+        return (edges if edges is not None else open_radius_edges(pos, radius)), None
     # gym-flock's potential_grad: gradient 0 where s > r (s = r^2 compared with r itself).
     if edges is None or math.sqrt(radius) > radius:
         edges = radius_edges(pos, math.sqrt(radius) * (1 + 1e-12) + 1e-300)
     flat = pos.reshape(-1, 2)
     s = squared_distances(flat[edges[1]] - flat[edges[0]])
     return edges, s <= radius
-
-
-def strict_radius_edges(pos: Tensor, radius: float) -> Tensor:
-    """Edges j -> i of positions `[B, N, 2]` with `dx dx + dy dy < r^2` (gym-flock's strict test), both ways."""
-    edges = radius_edges(pos, radius)
-    flat = pos.reshape(-1, 2)
-    return edges[:, squared_distances(flat[edges[1]] - flat[edges[0]]) < radius * radius]
 
 
 class _FlockingExpert:
@@ -155,7 +148,7 @@ class LocalFlockingExpert(_FlockingExpert):
         pos, vel = state["pos"], state["vel"]
         edges = state.get("comm_edges")
         if edges is None:
-            edges = strict_radius_edges(pos, float(state["comm_radius"][0]))
+            edges = open_radius_edges(pos, float(state["comm_radius"][0]))
         keep = None
         if self.cutoff == "sqrt_radius":
             flat = pos.reshape(-1, 2)

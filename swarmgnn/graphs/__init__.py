@@ -8,7 +8,7 @@ from swarmgnn.graphs.full import full_edges
 from swarmgnn.graphs.knn import knn_edges
 from swarmgnn.graphs.masks import drop_edges, drop_graph_edges, mask_edges, mask_graph_edges
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
-from swarmgnn.graphs.radius import radius_edges, radius_edges_with_stats
+from swarmgnn.graphs.radius import open_radius_edges, radius_edges, radius_edges_with_stats
 
 __all__ = [
     "EntityGraphBuilder",
@@ -21,6 +21,7 @@ __all__ = [
     "knn_edges",
     "mask_edges",
     "mask_graph_edges",
+    "open_radius_edges",
     "radius_edges",
     "radius_edges_with_stats",
     "radius_pairs",

@@ -61,13 +61,19 @@ class DelayedAggregation:
     """
 
     def __init__(
-        self, levels: int, num_envs: int, n_agents: int, features: int, device: str | torch.device = "cpu"
+        self,
+        levels: int,
+        num_envs: int,
+        n_agents: int,
+        features: int,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
     ) -> None:
         if not isinstance(levels, int) or levels < 1:
             raise ConfigError("levels", f"must be an integer >= 1, got {levels!r}")
         self.levels = levels
         self.num_envs, self.n_agents, self.features = num_envs, n_agents, features
-        self.state = torch.zeros(num_envs, n_agents, levels, features, device=device)
+        self.state = torch.zeros(num_envs, n_agents, levels, features, device=device, dtype=dtype)
 
     @property
     def out_dim(self) -> int:

@@ -26,6 +26,7 @@ from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.graphs.checks import check_pos, check_radius, method_error
+from swarmgnn.graphs.distance import sq_dist
 from swarmgnn.graphs.nearest import nearest_per_target
 from swarmgnn.graphs.radius_cells import torch_cell_pairs
 from swarmgnn.graphs.radius_compiled import compiled_pairs, compiled_supports
@@ -94,6 +95,14 @@ def radius_edges_with_stats(
         if dropped:
             edge_index = edge_index[:, keep]
     return edge_index, dropped
+
+
+def open_radius_edges(pos: Tensor, radius: float, *, method: str = "auto") -> Tensor:
+    """Edges j -> i with `sum((p_j - p_i)^2) < r^2`, strictly inside the radius (gym-flock's test);
+    `radius_edges` less the pairs at exactly r. Same order, same rounding."""
+    edge_index = radius_edges(pos, radius, method=method)
+    flat = pos.reshape(-1, pos.shape[-1])
+    return edge_index[:, sq_dist(flat, edge_index[0], edge_index[1]) < radius * radius]
 
 
 def warn_dropped(dropped: int, max_neighbours: int | None, stacklevel: int = 2) -> None:

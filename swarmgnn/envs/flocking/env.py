@@ -17,6 +17,7 @@ from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ContinuousActions
 from swarmgnn.envs.flocking.features import (
+    AGGREGATIONS,
     OBS_DIM,
     is_connected,
     local_features,
@@ -24,9 +25,10 @@ from swarmgnn.envs.flocking.features import (
     velocity_variance,
 )
 from swarmgnn.envs.flocking.graph import FlockingGraphBuilder, comm_edges
-from swarmgnn.envs.flocking.reset import sample_initial_state
+from swarmgnn.envs.flocking.reset import RESET_SCALINGS, sample_initial_state
 from swarmgnn.graphs.delayed import DelayedAggregation
 
+DTYPES = ("float32", "float64")
 METRICS = ("cost", "final_velocity_variance", "min_spacing", "mean_spacing", "connected", "collisions")
 
 
@@ -39,10 +41,11 @@ class PointFlockingEnv:
 
     Observation `{"x" [B, N, K*6], "pos" [B, N, 2]}`: the robot's local features
     `[dvx, dx/d^4, dx/d^2, dvy, dy/d^4, dy/d^2]` (own minus neighbour's, summed over the
-    neighbours within `comm_radius` and divided by the degree) passed through K levels of delayed
-    aggregation (`swarmgnn.graphs.delayed`, reset with each episode), and the positions
-    (for the graph builder). Cost per step: var(vx) + var(vy) over the team; the reward
-    `[B, N]` is minus the cost, the same for every robot.
+    neighbours strictly within `comm_radius` as gym-flock does, or averaged with
+    `features="mean"`) passed through K levels of delayed aggregation (`swarmgnn.graphs.delayed`,
+    reset with each episode), and the positions (for the graph builder). States are float32, or
+    float64 with `dtype="float64"` (gym-flock computes in float64). Cost per step: var(vx) + var(vy)
+    over the team; the reward `[B, N]` is minus the cost, the same for every robot.
 
     Metrics at episode ends (`info["metric/<name>"]`): `cost` (sum over steps),
     `final_velocity_variance`, `min_spacing` and `mean_spacing` (nearest-neighbour distances at
@@ -53,6 +56,9 @@ class PointFlockingEnv:
         num_envs: B. n_agents: N. levels: K of the delayed aggregation.
         comm_radius: r. v_max: bound of the initial velocities. dt: time step.
         accel_scale: acceleration of action 1. max_steps: episode length.
+        features: "sum" or "mean" over the neighbours. reset_scaling: "density" (start disc of
+            radius sqrt(N / 10)) or "reference" (gym-flock's N^(1/4)); see `reset.py`.
+        dtype: "float32" or "float64".
     """
 
     def __init__(
@@ -69,6 +75,9 @@ class PointFlockingEnv:
         accel_scale: float = 10.0,
         speed_limit: bool = False,
         collision_dist: float = 0.1,
+        features: str = "sum",
+        reset_scaling: str = "density",
+        dtype: str = "float32",
     ) -> None:
         for name, value in (("num_envs", num_envs), ("n_agents", n_agents), ("max_steps", max_steps)):
             if not isinstance(value, int) or value < 1:
@@ -82,26 +91,30 @@ class PointFlockingEnv:
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.comm_radius, self.v_max, self.dt = float(comm_radius), float(v_max), float(dt)
         self.accel_scale, self.speed_limit, self.collision_dist = float(accel_scale), speed_limit, collision_dist
+        self.features, self.reset_scaling = features, reset_scaling
+        self.dtype = {"float32": torch.float32, "float64": torch.float64}[dtype]
         self.action_space = ContinuousActions(2, -1.0, 1.0)
         self.metric_names = METRICS
-        self.delay = DelayedAggregation(levels, num_envs, n_agents, OBS_DIM, self.device)
+        self.delay = DelayedAggregation(levels, num_envs, n_agents, OBS_DIM, self.device, dtype=self.dtype)
         self.graph_builder = FlockingGraphBuilder(node_dim=self.delay.out_dim, comm_radius=self.comm_radius)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
-        self.pos = torch.zeros(num_envs, n_agents, 2, device=self.device)
+        self.pos = torch.zeros(num_envs, n_agents, 2, device=self.device, dtype=self.dtype)
         self.vel = torch.zeros_like(self.pos)
         self._edges = torch.zeros(2, 0, dtype=torch.long, device=self.device)
         self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
-        self._cost = torch.zeros(num_envs, device=self.device)
+        self._cost = torch.zeros(num_envs, device=self.device, dtype=self.dtype)
         self._collisions = torch.zeros(num_envs, device=self.device)
 
     def state(self) -> dict[str, Tensor]:
-        """`pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]` (what the experts need)."""
-        full = torch.full((self.num_envs,), 1.0, device=self.device)
+        """What the experts need: `pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]`; and
+        `comm_edges` `[2, E]`, the communication graph of the current observation (neighbour j -> robot i)."""
+        full = torch.full((self.num_envs,), 1.0, device=self.device, dtype=self.dtype)
         return {
             "pos": self.pos,
             "vel": self.vel,
             "comm_radius": full * self.comm_radius,
             "accel_scale": full * self.accel_scale,
+            "comm_edges": self._edges,
         }
 
     def get_state(self) -> dict[str, Any]:
@@ -137,7 +150,16 @@ class PointFlockingEnv:
     def reset(self, seed: int | None = None) -> Observation:
         if seed is not None:
             self.generator.manual_seed(seed)
-        self.pos, self.vel = self._draw(self.num_envs)
+        pos, vel = self._draw(self.num_envs)
+        return self.reset_to(pos, vel)
+
+    def reset_to(self, pos: Tensor, vel: Tensor) -> Observation:
+        """Start new episodes in all B environments from given positions and velocities `[B, N, 2]`
+        (e.g. a recorded start of gym-flock's); the first observation."""
+        if pos.shape != self.pos.shape or vel.shape != self.pos.shape:
+            raise ConfigError("pos", f"expected [B, N, 2] = {tuple(self.pos.shape)}, got {tuple(pos.shape)}")
+        self.pos = pos.to(device=self.device, dtype=self.dtype).clone()
+        self.vel = vel.to(device=self.device, dtype=self.dtype).clone()
         self._steps.zero_()
         self._cost.zero_()
         self._collisions.zero_()
@@ -146,18 +168,27 @@ class PointFlockingEnv:
 
     def _draw(self, count: int) -> tuple[Tensor, Tensor]:
         return sample_initial_state(
-            count, self.n_agents, self.v_max, self.comm_radius, comm_edges, self.generator, self.device
+            count,
+            self.n_agents,
+            self.v_max,
+            self.comm_radius,
+            comm_edges,
+            self.generator,
+            self.device,
+            scaling=self.reset_scaling,
+            dtype=self.dtype,
         )
 
     def _observe(self) -> Observation:
         self._edges = comm_edges(self.pos, self.comm_radius)
-        x = local_features(self.pos, self.vel, self._edges)
+        x = local_features(self.pos, self.vel, self._edges, self.features)
         return {"x": self.delay.step(x, self._edges), "pos": self.pos}
 
     def step(self, actions: Tensor) -> StepResult:
         """Step all B environments with `actions [B, N, 2]` in [-1, 1]."""
-        accel = self.accel_scale * actions.clamp(-1.0, 1.0)
-        self.pos = self.pos + self.vel * self.dt + 0.5 * accel * self.dt**2
+        accel = actions.to(self.dtype).clamp(-1.0, 1.0) * self.accel_scale
+        # gym-flock's order of operations, so float64 trajectories agree with it bit for bit
+        self.pos = self.pos + self.vel * self.dt + accel * self.dt * self.dt * 0.5
         self.vel = self.vel + accel * self.dt
         if self.speed_limit:
             speed = self.vel.norm(dim=-1, keepdim=True)
@@ -208,7 +239,7 @@ class PointFlockingEnv:
         self._cost[done] = 0.0
         self._collisions[done] = 0.0
         self._edges = comm_edges(self.pos, self.comm_radius)
-        x = local_features(self.pos, self.vel, self._edges)
+        x = local_features(self.pos, self.vel, self._edges, self.features)
         return {"x": self.delay.restart(done, x), "pos": self.pos}
 
 
@@ -227,6 +258,11 @@ class PointFlockingTask(TaskConfig):
     accel_scale: float = setting(10.0, "acceleration of action 1", gt=0)
     speed_limit: bool = setting(False, "cap the speed at v_max after every step")
     collision_dist: float = setting(0.1, "robot pairs closer than this count as a collision", ge=0)
+    features: str = setting("sum", "neighbour features summed (gym-flock) or averaged", choices=AGGREGATIONS)
+    reset_scaling: str = setting(
+        "density", "start disc radius sqrt(N/10) (fixed density) or N^(1/4) (gym-flock's)", choices=RESET_SCALINGS
+    )
+    dtype: str = setting("float32", "float type of the state (float64 replays gym-flock exactly)", choices=DTYPES)
 
     def check_task(self, spec: Any, path: str) -> None:
         if spec.topology != "radius":

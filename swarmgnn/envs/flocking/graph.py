@@ -8,21 +8,21 @@ from torch import Tensor
 
 from swarmgnn.core.env import Observation
 from swarmgnn.core.graph import GraphBatch
-from swarmgnn.graphs import build_graph, radius_edges
+from swarmgnn.graphs import build_graph, open_radius_edges
 from swarmgnn.graphs.features import EDGE_DIM
 
 
 def comm_edges(pos: Tensor, radius: float) -> Tensor:
-    """Robots within `radius` of each other (inclusive), both directions, no self-loops.
+    """Robots strictly within `radius` of each other (gym-flock's `s < r^2`), both directions, no self-loops.
 
-    Dense for small teams, a cell list (O(N + E)) for large ones (`radius_edges`, method auto).
+    Dense for small teams, a cell list (O(N + E)) for large ones (`open_radius_edges`, method auto).
 
     Args:
         pos: `[B, N, 2]`.
     Returns:
         `edge_index [2, E]` over flattened ids `b * N + i` (source row 0, target row 1).
     """
-    return radius_edges(pos, radius)
+    return open_radius_edges(pos, radius)
 
 
 @dataclass

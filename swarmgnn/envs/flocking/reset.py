@@ -1,7 +1,8 @@
 """Initial states of the point-mass flocking task, drawn for many environments at once.
 
-Positions are uniform in a disc of radius sqrt(N / 10) (the density stays fixed as N
-grows); velocities are uniform in [-v_max, v_max] per axis plus one random bias per
+Positions are uniform in a disc of radius sqrt(N / 10) (`scaling="density"`: the density stays
+fixed as N grows) or N^(1/4) (`scaling="reference"`, gym-flock's: the two agree at N = 100);
+velocities are uniform in [-v_max, v_max] per axis plus one random bias per
 environment, shared by its robots (also uniform in [-v_max, v_max]).
 
 A robot is *bad* when it is closer than `min_dist` to another robot or has fewer than
@@ -31,14 +32,24 @@ from swarmgnn.envs.flocking.features import degrees
 EdgeFn = Callable[[Tensor, float], Tensor]
 
 
-def disc_radius(n_agents: int) -> float:
-    return math.sqrt(n_agents / 10.0)
+RESET_SCALINGS = ("density", "reference")
 
 
-def uniform_disc(shape: tuple[int, int], radius: float, generator: torch.Generator, device: torch.device) -> Tensor:
+def disc_radius(n_agents: int, scaling: str = "density") -> float:
+    """Radius of the start disc of N robots: sqrt(N / 10) (fixed density) or N^(1/4) (gym-flock's)."""
+    return n_agents**0.25 if scaling == "reference" else math.sqrt(n_agents / 10.0)
+
+
+def uniform_disc(
+    shape: tuple[int, ...],
+    radius: float,
+    generator: torch.Generator,
+    device: torch.device,
+    dtype: torch.dtype = torch.float32,
+) -> Tensor:
     """Points `[*shape, 2]` uniform in the disc of `radius` around the origin."""
-    r = radius * torch.rand(shape, generator=generator, device=device).sqrt()
-    theta = 2 * math.pi * torch.rand(shape, generator=generator, device=device)
+    r = radius * torch.rand(shape, generator=generator, device=device, dtype=dtype).sqrt()
+    theta = 2 * math.pi * torch.rand(shape, generator=generator, device=device, dtype=dtype)
     return torch.stack([r * torch.cos(theta), r * torch.sin(theta)], dim=-1)
 
 
@@ -70,12 +81,14 @@ def sample_initial_state(
     min_dist: float = 0.1,
     min_neighbours: int = 2,
     max_rounds: int = 200,
+    scaling: str = "density",
+    dtype: torch.dtype = torch.float32,
 ) -> tuple[Tensor, Tensor]:
-    """`(pos, vel)`, each `[B, N, 2]`, meeting the spacing and neighbour conditions."""
-    radius = disc_radius(n_agents)
-    pos = uniform_disc((num_envs, n_agents), radius, generator, device)
-    bias = (2 * torch.rand(num_envs, 1, 2, generator=generator, device=device) - 1) * v_max
-    vel = (2 * torch.rand(num_envs, n_agents, 2, generator=generator, device=device) - 1) * v_max + bias
+    """`(pos, vel)`, each `[B, N, 2]` of `dtype`, meeting the spacing and neighbour conditions."""
+    radius = disc_radius(n_agents, scaling)
+    pos = uniform_disc((num_envs, n_agents), radius, generator, device, dtype)
+    bias = (2 * torch.rand(num_envs, 1, 2, generator=generator, device=device, dtype=dtype) - 1) * v_max
+    vel = (2 * torch.rand(num_envs, n_agents, 2, generator=generator, device=device, dtype=dtype) - 1) * v_max + bias
     if n_agents <= min_neighbours:
         return pos, vel
     for _ in range(max_rounds):
@@ -83,7 +96,7 @@ def sample_initial_state(
         count = int(bad.sum())
         if count == 0:
             return pos, vel
-        pos[bad] = uniform_disc((count,), radius, generator, device)
+        pos[bad] = uniform_disc((count,), radius, generator, device, dtype)
     raise RuntimeError(
         f"flocking reset: robots still too close or with fewer than {min_neighbours} neighbours after "
         f"{max_rounds} redraw rounds (N={n_agents}, comm radius {comm_radius}); use a larger radius"

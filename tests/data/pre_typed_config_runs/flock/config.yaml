@@ -14,6 +14,7 @@ task:
   options:
     levels: 3
     v_max: 3.0
+    features: mean
 model:
   name: actor_critic
   options:
