@@ -28,7 +28,7 @@ import pytest
 import torch
 import yaml
 
-from swarmgnn.core.errors import RunError
+from swarmgnn.core.errors import ConfigError, RunError
 from swarmgnn.envs import TASKS
 from swarmgnn.envs.registry import make_task
 from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
@@ -255,7 +255,10 @@ def test_a_run_interrupted_after_a_checkpoint_resumes_to_the_uninterrupted_run(
         assert saved["payload"]["run"]["row"]["losses"].numel() > 0 and "validation" in saved["payload"]["run"]
     with (RunLayout(tmp_path).metrics).open("a") as f:
         f.write("80,1,2,3")  # a row cut short by the kill: dropped with the rows past the checkpoint
+    stale = RunLayout(tmp_path).last_checkpoint.with_name(".last.pt.99999.tmp")
+    stale.write_bytes(b"half a checkpoint")  # what a kill in a checkpoint write leaves
     train(tiny(name), tmp_path, resume=True, show_progress=False)
+    assert not stale.exists()
     assert_same_run(tmp_path, uninterrupted[name])
 
 
@@ -267,6 +270,14 @@ def test_a_resume_that_does_not_fit_leaves_the_config_as_it_was(tmp_path: Path) 
     with pytest.raises(RunError, match="checkpoint"):
         train(config_from_dict(wrong), tmp_path, resume=True, show_progress=False)
     assert RunLayout(tmp_path).config.read_text() == before
+
+
+def test_a_run_that_fails_to_build_writes_no_config(tmp_path: Path) -> None:
+    raw = raw_config("bc")
+    raw["learner"]["options"]["dataset"] = str(tmp_path / "missing.pt")
+    with pytest.raises(ConfigError, match="dataset"):
+        train(config_from_dict(raw), tmp_path / "run", show_progress=False)
+    assert not RunLayout(tmp_path / "run").config.exists()
 
 
 def test_a_checkpoint_without_env_state_resumes_with_fresh_episodes(tmp_path: Path) -> None:

@@ -260,8 +260,15 @@ class Run:
     def remove_stale_temporaries(self) -> None:
         """Delete the temporary files an atomic write of a killed session left in the run folder
         (`.NAME.PID.tmp` beside config.yaml, metrics.csv, the checkpoints and the summary)."""
-        for folder in (self.layout.root, self.layout.last_checkpoint.parent):
-            for path in folder.glob(".*.tmp") if folder.is_dir() else ():
+        layout = self.layout
+        for target in (
+            layout.config,
+            layout.metrics,
+            layout.train_summary,
+            layout.last_checkpoint,
+            layout.best_checkpoint,
+        ):
+            for path in target.parent.glob(f".{target.name}.*.tmp") if target.parent.is_dir() else ():
                 path.unlink(missing_ok=True)
 
     def write_config(self) -> None:
