@@ -27,7 +27,7 @@ TINY = {
     "ppo": {"sizes": (4,), "rollout_steps": 4, "minibatch_size": 8, "seconds": 0.05},
     "graphs": {"repeats": 1, "single": (60,), "batched": ((2, 12),), "crossover": ((1, 50),)},
     "models": {"sizes": (10,), "depths": (1,), "overhead_sizes": (20,), "seconds": 0.0},
-    "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,)},
+    "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,), "expert_sizes": ((2, 10),)},
 }
 PLOTS = {"graphs", "models"}
 

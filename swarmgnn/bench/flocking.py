@@ -4,7 +4,11 @@ aggregation against the dense operator products of the original code, in one pro
 1. Robot-steps per second of env + policy (the `delayed_filter` actor, K = 3, graph built
    every step, deterministic action) at B x N = 64 x 100 and 1 x 10,000, and of the env
    alone (zero actions) for comparison.
-2. One step of K = 3 delayed levels (F = 6) for one environment at N = 100, 1,000, 5,000:
+2. Robot-steps per second of env + the centralized expert (`flocking_central`, what DAgger
+   computes every step) at each (B, N) of `expert_sizes`, and the expert's share of that time
+   (its `act` alone, timed on the same states). gym-flock's own figure comes from
+   scripts/reference/compare_flocking_speed.sh, which runs both interleaved.
+3. One step of K = 3 delayed levels (F = 6) for one environment at N = 100, 1,000, 5,000:
    sparse (`radius_edges` + scatter means over the edges, `swarmgnn.graphs.delayed`) against
    the dense reference (pairwise distances -> N x N row-normalized adjacency -> one dense
    product per level, as the original code did). Time per step and the bytes of what each
@@ -25,6 +29,7 @@ from swarmgnn.bench import machine, settings
 from swarmgnn.bench.results import ResultFiles, heading, write_results
 from swarmgnn.envs import make_task
 from swarmgnn.experiment.timing import timed_calls
+from swarmgnn.experts import EXPERTS
 from swarmgnn.graphs import radius_edges
 from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step
 from swarmgnn.models.actor_critic import build_actor_critic
@@ -60,6 +65,33 @@ def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any
         "policy_robot_steps_per_s": robots * steps_p / t_p,
         "env_only_robot_steps_per_s": robots * steps_e / t_e,
         "reset_s": t_r / resets,
+    }
+
+
+def expert_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any]:
+    """Robot-steps/s of the env stepped with `flocking_central`'s actions, and the share of that
+    time the expert's `act` takes."""
+    env = make_task("point_flocking", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=10**9, levels=LEVELS)
+    expert = EXPERTS.get("flocking_central")(env.action_space, 0)
+    env.reset(seed=0)
+
+    @torch.no_grad()
+    def with_expert() -> None:
+        env.step(expert.act(env.state()))
+
+    def expert_only() -> None:
+        expert.act(env.state())
+
+    steps, elapsed = timed_calls(with_expert, seconds)
+    calls, expert_elapsed = timed_calls(expert_only, seconds)
+    robots = num_envs * n_agents
+    step_s, act_s = elapsed / steps, expert_elapsed / calls
+    return {
+        "num_envs": num_envs,
+        "n_agents": n_agents,
+        "expert_robot_steps_per_s": robots / step_s,
+        "expert_ms": 1000 * act_s,
+        "expert_share": act_s / step_s,
     }
 
 
@@ -131,14 +163,24 @@ def run_bench(
     seconds: float = FULL["seconds"],
     rollout_sizes: tuple[tuple[int, int], ...] = FULL["rollout_sizes"],
     aggregation_sizes: tuple[int, ...] = FULL["aggregation_sizes"],
+    expert_sizes: tuple[tuple[int, int], ...] = FULL["expert_sizes"],
 ) -> dict[str, Any]:
-    """Env + policy speed at each (B, N) of `rollout_sizes` and sparse vs dense aggregation at each
-    N of `aggregation_sizes`, on one torch thread; `seconds` is the budget of one measured loop."""
+    """Env + policy speed at each (B, N) of `rollout_sizes`, env + centralized expert at each of
+    `expert_sizes`, and sparse vs dense aggregation at each N of `aggregation_sizes`, on one torch
+    thread; `seconds` is the budget of one measured loop."""
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    results: dict[str, Any] = {"machine": machine.machine_info(), "levels": LEVELS, "rollout": [], "aggregation": []}
+    results: dict[str, Any] = {
+        "machine": machine.machine_info(),
+        "levels": LEVELS,
+        "rollout": [],
+        "expert": [],
+        "aggregation": [],
+    }
     for b, n in rollout_sizes:
         results["rollout"].append(rollout_speed(b, n, seconds))
+    for b, n in expert_sizes:
+        results["expert"].append(expert_speed(b, n, seconds))
     for n in aggregation_sizes:
         results["aggregation"].append(aggregation_speed(n, seconds))
     machine.finish(results["machine"])
@@ -169,6 +211,18 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
         lines.append(
             f"| {r['num_envs']} x {r['n_agents']:,} | {r['policy_robot_steps_per_s']:,.0f} | "
             f"{r['env_only_robot_steps_per_s']:,.0f} | {r['reset_s']:.3f} |"
+        )
+    lines += [
+        "",
+        "## Env + centralized expert (`flocking_central`, as DAgger runs it every step)",
+        "",
+        "| B x N | robot-steps/s, env + expert | expert ms per call | expert's share of the step |",
+        "|---|---|---|---|",
+    ]
+    for r in results["expert"]:
+        lines.append(
+            f"| {r['num_envs']} x {r['n_agents']:,} | {r['expert_robot_steps_per_s']:,.0f} | "
+            f"{r['expert_ms']:.3f} | {100 * r['expert_share']:.0f}% |"
         )
     lines += [
         "",

@@ -42,6 +42,7 @@ FULL: dict[str, dict[str, Any]] = {
         "seconds": 3.0,
         "rollout_sizes": ((64, 100), (1, 10_000)),
         "aggregation_sizes": (100, 1_000, 5_000),
+        "expert_sizes": ((64, 100), (1, 1_000), (16, 1_000), (1, 10_000), (1, 100_000)),
     },
 }
 
@@ -55,7 +56,12 @@ QUICK: dict[str, dict[str, Any]] = {
         "crossover": ((1, 100), (1, 200), (64, 25), (64, 50)),
     },
     "models": {"sizes": (10, 100, 1000), "depths": (1, 3), "overhead_sizes": (1000,), "seconds": 0.05},
-    "flocking": {"seconds": 0.3, "rollout_sizes": ((64, 100), (1, 2_000)), "aggregation_sizes": (100, 1_000)},
+    "flocking": {
+        "seconds": 0.3,
+        "rollout_sizes": ((64, 100), (1, 2_000)),
+        "aggregation_sizes": (100, 1_000),
+        "expert_sizes": ((64, 100), (1, 1_000)),
+    },
 }
 
 BENCHES = tuple(FULL)
