@@ -30,10 +30,13 @@ def build_task(spec: TaskSpec, seed: int, device: str = "cpu", **sizes: Any) -> 
 
 
 def model_meta(config: ExperimentConfig, env: TeamEnv) -> dict[str, Any]:
-    """What a checkpoint needs to rebuild (and to check) the model."""
+    """What a checkpoint needs to rebuild (and to check) the model, and the team size and learner
+    that a resumed run must keep (`checkpoint.check_compatible`)."""
     space = env.action_space
     return {
         "task": config.task.name,
+        "n_agents": config.task.n_agents,
+        "learner": config.learner.name,
         "model": config.model.name,
         "model_options": config.model_options.to_dict(),
         "node_dim": env.graph_builder.node_dim,

@@ -39,11 +39,14 @@ def save_checkpoint(path: Path, meta: dict[str, Any], payload: dict[str, Any]) -
     write_atomic_with(path, lambda f: torch.save(data, f))
 
 
-def load_checkpoint(path: Path) -> dict[str, Any]:
+def load_checkpoint(path: Path, mmap: bool = False) -> dict[str, Any]:
+    """`{format, meta, payload}` of the checkpoint file `path`, read with `weights_only`; with `mmap`
+    the payload's tensors stay in the file until used (cheap when only `meta` is wanted). A missing,
+    foreign or corrupt file is one `RunError`."""
     if not path.is_file():
         raise RunError(f"checkpoint: no such file {str(path)!r}")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        data = torch.load(path, map_location="cpu", weights_only=True, mmap=mmap)
     except Exception as err:  # a corrupt or foreign file: say so in one line
         raise RunError(
             f"checkpoint: {str(path)!r} is not a readable swarmgnn checkpoint ({type(err).__name__})"
@@ -53,18 +56,60 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     return data
 
 
-def check_compatible(meta: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
-    """Refuse a checkpoint whose model or task differs from what the run needs.
+# What a checkpoint must share with the run that loads it. Evaluating needs the same task, model
+# and feature and action sizes (another team size is what `eval --agents` is for); resuming
+# training needs the same team size and learner too.
+MODEL_KEYS = ("task", "model", "model_options", "node_dim", "edge_dim", "n_actions", "action_space")
+RESUME_KEYS = ("task", "n_agents", "learner", *MODEL_KEYS[1:])
+# Where checkpoints written before a key was recorded keep it: in the config they saved.
+_IN_CONFIG = {"n_agents": ("task", "n_agents"), "learner": ("learner", "name")}
+_UNKNOWN = object()
+
+
+def check_compatible(
+    meta: dict[str, Any], expected: dict[str, Any], path: Path, keys: tuple[str, ...] = RESUME_KEYS
+) -> None:
+    """Refuse a checkpoint whose `keys` (of `MODEL_KEYS`, `RESUME_KEYS`) differ from what the run needs
+    (`expected`, from `build.model_meta`), as one `RunError` naming the first that differs.
 
     Model options are compared as resolved settings (defaults filled in), so a checkpoint that
-    recorded only the options given (as older versions did) matches the same model.
+    recorded only the options given (as older versions did) matches the same model. A key that an
+    older checkpoint did not record is read from the config it saved, and is allowed where that
+    has none either.
     """
-    for key in ("task", "model", "node_dim", "edge_dim", "n_actions", "model_options"):
-        have, need = meta.get(key), expected.get(key)
+    for key in keys:
+        have = _recorded(meta, key)
+        if have is _UNKNOWN or key not in expected:
+            continue
+        need = expected[key]
         if key == "model_options":
             have = _resolved_options(meta.get("model"), have)
         if have != need:
-            raise RunError(f"checkpoint: {str(path)!r} has {key}={have!r} but this run needs {key}={need!r}")
+            where, have, need = _first_difference(key, have, need)
+            raise RunError(
+                f"checkpoint: {str(path)!r} was saved with {where}={have!r}; this run needs {where}={need!r}"
+            )
+
+
+def _recorded(meta: dict[str, Any], key: str) -> Any:
+    if key in meta:
+        return meta[key]
+    section, name = _IN_CONFIG.get(key, (None, None))
+    config = meta.get("config")
+    if section is not None and isinstance(config, dict) and isinstance(config.get(section), dict):
+        return config[section].get(name, _UNKNOWN)
+    return _UNKNOWN
+
+
+def _first_difference(where: str, have: Any, need: Any) -> tuple[str, Any, Any]:
+    """The innermost key path at which two (nested) mappings first differ, and the two values there."""
+    if isinstance(have, dict) and isinstance(need, dict):
+        for key in [*need, *(k for k in have if k not in need)]:
+            if have.get(key, _UNKNOWN) != need.get(key, _UNKNOWN):
+                if key not in have or key not in need:
+                    return f"{where}.{key}", have.get(key), need.get(key)
+                return _first_difference(f"{where}.{key}", have[key], need[key])
+    return where, have, need
 
 
 def _resolved_options(model: Any, options: Any) -> Any:

@@ -11,9 +11,9 @@ import torch
 from torch import Tensor, nn
 
 from swarmgnn.core.env import Observation, TeamEnv
-from swarmgnn.core.errors import RunError
+from swarmgnn.core.errors import ConfigError, RunError
 from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
-from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint
+from swarmgnn.experiment.checkpoint import MODEL_KEYS, check_compatible, load_checkpoint
 from swarmgnn.experiment.config import ExperimentConfig
 from swarmgnn.experiment.layout import RunLayout
 from swarmgnn.experiment.stats import mean_ci, normalized
@@ -43,12 +43,17 @@ def greedy_policy(net: nn.Module) -> Policy:
     return act_greedy
 
 
-def expert_policy(name: str, seed: int) -> Policy:
+def expert_policy(name: str, seed: int, field: str = "--policy") -> Policy:
+    """The registered expert `name` as a policy, built for each env it first acts in; an expert that
+    does not fit the env's actions is a `ConfigError` naming `field`."""
     experts: dict[int, Any] = {}
 
     def act(obs: Observation, env: TeamEnv) -> Tensor:
         if id(env) not in experts:
-            experts[id(env)] = build_expert(name, env, seed=seed)
+            try:
+                experts[id(env)] = build_expert(name, env, seed=seed)
+            except ConfigError as err:
+                raise ConfigError(field, f"{name}: {str(err)[len(err.field) + 2 :]}") from None
         return experts[id(env)].act(env.state())
 
     return act
@@ -57,11 +62,15 @@ def expert_policy(name: str, seed: int) -> Policy:
 def load_trained_net(
     config: ExperimentConfig, run_dir: Path, env: TeamEnv, checkpoint: Path | None = None
 ) -> nn.Module:
+    """The run's trained network for `env`, from `checkpoint` (default the run's last.pt), once the
+    checkpoint is found to be of the same task, model and sizes (any team size)."""
     path = checkpoint or RunLayout(run_dir).last_checkpoint
+    if path.is_dir():
+        raise RunError(f"checkpoint: {str(path)!r} is a folder; allowed: a checkpoint file (RUN/checkpoints/*.pt)")
     if not path.is_file():
         raise RunError(f"checkpoint: {str(path)!r} does not exist (has the run been trained?)")
     data = load_checkpoint(path)
-    check_compatible(data["meta"], model_meta(config, env), path)
+    check_compatible(data["meta"], model_meta(config, env), path, keys=MODEL_KEYS)
     net = build_policy_net(config, env)
     net.load_state_dict(policy_weights(data["payload"]["learner"], path))
     return net.eval()
