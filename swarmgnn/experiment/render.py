@@ -1,42 +1,135 @@
-"""Headless episode videos: robots, goal, obstacle and communication edges, drawn with matplotlib."""
+"""Headless episode videos of any task, drawn with matplotlib from the env's state and graphs.
+
+One renderer for every registered task: it reads only what every `TeamEnv` gives. Each frame
+shows environment 0 of a one-environment batch:
+
+- the robots at `state["world_pos"]` where the task has it (positions in the world when `pos`
+  is in another frame, as navigation's goal frames), else `state["pos"]` `[B, N, 2]`; sized by
+  the task's robot radius where it has one (VMAS), else as dots;
+- their velocities `state["vel"]` as arrows, where the state has them;
+- the goal `state["goal"]` `[B, 2]` or the robots' own goals `state["goals"]` `[B, N, 2]`;
+- the obstacle `state["obstacle"]` `[B, 2]` with `state["obstacle_radius"]` `[B]`;
+- the communication edges between robots of `env.graph_builder(obs)` (edges to landmark nodes
+  are left out).
+
+The view is square and of one size for the whole episode (the largest extent of the robots,
+goals and obstacle in any frame); each frame centres it on what that frame shows, so it follows
+a team that wanders far (point_flocking).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
-import imageio.v2 as imageio
+import imageio.v3 as iio
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 
+from swarmgnn.core.env import Observation, TeamEnv  # noqa: E402
 from swarmgnn.core.errors import ConfigError  # noqa: E402
 from swarmgnn.experiment.build import build_task  # noqa: E402
 from swarmgnn.experiment.config import ExperimentConfig  # noqa: E402
 from swarmgnn.experiment.evaluate import TRAINED, expert_policy, greedy_policy, load_trained_net  # noqa: E402
+from swarmgnn.experiment.layout import check_output, write_output  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
+MAX_FPS = 100  # a GIF frame lasts a whole number of 10 ms ticks
+MIN_HALF_WIDTH = 1.2  # the VMAS tasks' arena is [-1, 1]^2; smaller views only zoom in on a tight team
+FIGURE_INCHES, DPI = 4, 80
 
 
-def _frame(state: dict[str, torch.Tensor], edges: np.ndarray, step: int, robot_radius: float) -> np.ndarray:
-    fig, ax = plt.subplots(figsize=(4, 4), dpi=80)
-    pos = state["pos"][0].numpy()
-    if len(edges):
-        ax.add_collection(LineCollection(pos[edges], colors="0.7", linewidths=0.6, zorder=1))
-    goal = state["goal"][0].numpy()
-    ax.add_patch(plt.Circle(tuple(goal), 0.05, color="tab:green", alpha=0.6, zorder=2))
+@dataclass
+class Scene:
+    """What one frame shows of environment 0, as numpy arrays."""
+
+    pos: np.ndarray  # [N, 2]
+    vel: np.ndarray | None  # [N, 2]
+    goals: np.ndarray | None  # [G, 2]
+    obstacle: np.ndarray | None  # [2]
+    obstacle_radius: float
+    edges: np.ndarray  # [E, 2] robot indices
+
+    def points(self) -> np.ndarray:
+        """Every point the view should hold: robots, goals, and the obstacle's extent."""
+        parts = [self.pos]
+        if self.goals is not None:
+            parts.append(self.goals)
+        if self.obstacle is not None:
+            r = self.obstacle_radius
+            parts.append(self.obstacle + np.array([[-r, -r], [r, r]]))
+        return np.concatenate(parts)
+
+
+def scene_of(env: TeamEnv, obs: Observation) -> Scene:
+    """The state and communication graph of environment 0 of `env`."""
+    state = env.state()
+    pos = state.get("world_pos", state["pos"])[0].cpu().double().numpy()
+    vel = state["vel"][0].cpu().double().numpy() if "vel" in state else None
+    if "goals" in state:
+        goals = state["goals"][0].cpu().double().numpy().reshape(-1, 2)
+    elif "goal" in state:
+        goals = state["goal"][0].cpu().double().numpy().reshape(-1, 2)
+    else:
+        goals = None
+    obstacle, radius = None, 0.0
     if "obstacle" in state:
-        radius = float(state["obstacle_radius"][0])
-        ax.add_patch(plt.Circle(tuple(state["obstacle"][0].numpy()), radius, color="tab:red", zorder=2))
-    for p in pos:
-        ax.add_patch(plt.Circle(tuple(p), robot_radius, color="tab:blue", zorder=3))
-    lo = min(-1.2, float(pos.min()) - 0.1)
-    hi = max(1.2, float(pos.max()) + 0.1)
-    ax.set_xlim(lo, hi)
-    ax.set_ylim(lo, hi)
+        obstacle = state["obstacle"][0].cpu().double().numpy()
+        radius = float(state["obstacle_radius"][0]) if "obstacle_radius" in state else 0.0
+    return Scene(pos, vel, goals, obstacle, radius, robot_edges(env, obs))
+
+
+def robot_edges(env: TeamEnv, obs: Observation) -> np.ndarray:
+    """The robot-robot edges of environment 0 of the env's graph, `[E, 2]` as robot indices (no self loops)."""
+    graph = env.graph_builder(obs)
+    robots = graph.agent_index[0]  # node ids of environment 0's robots, in robot order
+    robot_of_node = torch.full((graph.x.shape[0],), -1, dtype=torch.long, device=robots.device)
+    robot_of_node[robots] = torch.arange(robots.numel(), device=robots.device)
+    ends = robot_of_node[graph.edge_index]  # [2, E]
+    keep = (ends >= 0).all(dim=0) & (ends[0] != ends[1])
+    return ends[:, keep].t().cpu().numpy()
+
+
+def half_width(scenes: list[Scene]) -> float:
+    """Half the side of the square view: the largest half-extent of any frame, with a margin."""
+    largest = max(float(np.ptp(scene.points(), axis=0).max()) / 2 for scene in scenes)
+    return max(MIN_HALF_WIDTH, 1.1 * largest + 0.1)
+
+
+def draw(scene: Scene, step: int, half: float, robot_radius: float | None, arrow_scale: float) -> np.ndarray:
+    """One frame `[H, W, 3]` uint8."""
+    fig, ax = plt.subplots(figsize=(FIGURE_INCHES, FIGURE_INCHES), dpi=DPI)
+    pos = scene.pos
+    if len(scene.edges):
+        ax.add_collection(LineCollection(pos[scene.edges], colors="0.7", linewidths=0.6, zorder=1))
+    if scene.goals is not None:
+        ax.scatter(scene.goals[:, 0], scene.goals[:, 1], s=40, marker="*", color="tab:green", zorder=2)
+    if scene.obstacle is not None:
+        ax.add_patch(plt.Circle(tuple(scene.obstacle), scene.obstacle_radius, color="tab:red", zorder=2))
+    if robot_radius is not None:
+        size = np.full(len(pos), 2 * robot_radius)
+        circles = EllipseCollection(
+            size, size, np.zeros(len(pos)), units="xy", offsets=pos, offset_transform=ax.transData
+        )
+        circles.set(color="tab:blue", zorder=3)
+        ax.add_collection(circles)
+    else:
+        ax.scatter(pos[:, 0], pos[:, 1], s=12, color="tab:blue", zorder=3)
+    if scene.vel is not None and arrow_scale > 0:
+        arrows = scene.vel * arrow_scale
+        ax.quiver(
+            pos[:, 0], pos[:, 1], arrows[:, 0], arrows[:, 1],
+            angles="xy", scale_units="xy", scale=1, color="tab:orange", width=0.004, zorder=4,
+        )  # fmt: skip
+    low, high = scene.points().min(axis=0), scene.points().max(axis=0)
+    centre = (low + high) / 2
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
@@ -48,35 +141,55 @@ def _frame(state: dict[str, torch.Tensor], edges: np.ndarray, step: int, robot_r
     return image
 
 
-@torch.no_grad()
-def render_episode(
-    config: ExperimentConfig, run_dir: Path, out: Path, policy_name: str, n_agents: int, seed: int, fps: int
-) -> Path:
-    if out.suffix not in FORMATS:
-        raise ConfigError("--out", f"unknown video format {out.suffix!r}; allowed: {', '.join(FORMATS)}")
+def check_video_output(out: Path, fps: int) -> None:
+    """Refuse an output path or frame rate `render_episode` cannot write, before anything runs."""
+    if not 1 <= fps <= MAX_FPS:
+        raise ConfigError("--fps", f"must be in [1, {MAX_FPS}], got {fps}")
+    check_output(out, "--out", FORMATS)
     if out.suffix == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
             message = "MP4 needs imageio[ffmpeg] (pip install imageio-ffmpeg); .gif works as is"
             raise ConfigError("--out", message) from None
+
+
+def encode(frames: list[np.ndarray], suffix: str, fps: int) -> bytes:
+    """The frames as a GIF (looping, 1/fps s per frame) or MP4 file's bytes."""
+    if suffix == ".gif":
+        return iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=round(1000 / fps), loop=0)
+    return iio.imwrite("<bytes>", np.stack(frames), extension=".mp4", fps=fps)
+
+
+@torch.no_grad()
+def render_episode(
+    config: ExperimentConfig, run_dir: Path, out: Path, policy_name: str, n_agents: int, seed: int, fps: int
+) -> Path:
+    """Render one episode (`n_agents` robots, episode seed `seed`) of `policy_name` (the run's trained
+    policy or a registered expert) into the GIF or MP4 `out`: one frame per step, until the
+    episode ends or `task.max_steps`. Returns `out`."""
+    check_video_output(out, fps)
     torch.set_num_threads(config.threads)
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
         policy = greedy_policy(load_trained_net(config, run_dir, env))
     else:
-        policy = expert_policy(policy_name, seed)
+        policy = expert_policy(policy_name, seed, field="--policy")
     obs = env.reset(seed=seed)
-    radius = float(getattr(getattr(env, "scenario", None), "agent_radius", 0.05))
-    frames = []
-    for step in range(env.max_steps):
-        graph = env.graph_builder(obs)
-        robot_edges = graph.edge_index[:, (graph.node_type[graph.edge_index] == 0).all(dim=0)]
-        frames.append(_frame(env.state(), robot_edges.t().numpy(), step, radius))
-        obs = env.step(policy(obs, env)).obs
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.suffix == ".gif":
-        imageio.mimsave(out, frames, duration=1.0 / fps, loop=0)
-    else:
-        imageio.mimsave(out, frames, fps=fps)
+    scenes = []
+    for _ in range(env.max_steps):
+        scenes.append(scene_of(env, obs))
+        result = env.step(policy(obs, env))
+        obs = result.obs
+        if bool(result.done[0]):
+            break
+    radius = getattr(getattr(env, "scenario", None), "agent_radius", None)
+    half = half_width(scenes)
+    speeds = [float(np.linalg.norm(s.vel, axis=1).max()) for s in scenes if s.vel is not None and len(s.vel)]
+    top_speed = max(speeds, default=0.0)
+    arrow_scale = 0.15 * half / top_speed if top_speed > 0 else 0.0  # the fastest robot's arrow: 15% of the view
+    robot_radius = float(radius) if radius is not None else None
+    frames = [draw(scene, step, half, robot_radius, arrow_scale) for step, scene in enumerate(scenes)]
+    data = encode(frames, out.suffix, fps)
+    write_output(out, "--out", lambda f: f.write(data))
     return out
