@@ -10,7 +10,8 @@ import yaml
 from tiny_runs import TINY_DQN
 from typer.testing import CliRunner
 
-from swarmgnn.cli import app
+from swarmgnn.cli import app, main
+from swarmgnn.envs import TASKS
 
 TINY = TINY_DQN
 
@@ -103,6 +104,28 @@ def test_eval_plot_render(trained_run, tmp_path):
 
     frames = imageio.mimread(tmp_path / "ep.gif")
     assert len(frames) == 10
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_render_draws_a_tiny_run_of_every_task(task, tmp_path):
+    steps = 4
+    config = {
+        "name": f"tiny_{task}",
+        "task": {"name": task, "n_agents": 3, "num_envs": 2, "max_steps": steps},
+        "model": {"name": "actor_critic", "options": {"actor": {"backbone": "mlp", "hidden": [8]}}},
+        "learner": {"name": "ppo", "options": {"rollout_steps": 2, "epochs": 1, "minibatch_size": 4}},
+        "train": {"total_transitions": 8, "log_every": 4, "checkpoint_every": 8},
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(config))
+    run, gif = tmp_path / "run", tmp_path / "episode.gif"
+    assert main(["train", "-c", str(path), "--out", str(run), "--no-progress"]) == 0
+    assert main(["render", str(run), "-o", str(gif), "--agents", "4"]) == 0
+    import imageio.v3 as iio
+
+    frames = iio.imread(gif, index=None)
+    assert frames.shape[0] == steps and frames.shape[-1] == 3
+    assert len({frame.tobytes() for frame in frames}) == steps  # every step drawn (the title changes at least)
 
 
 def test_list_names_every_registry():
