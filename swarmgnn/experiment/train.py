@@ -13,31 +13,11 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from swarmgnn.core.errors import ConfigError, RunError
 from swarmgnn.experiment.checkpoint import load_checkpoint
-from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
+from swarmgnn.experiment.config import ExperimentConfig
 from swarmgnn.experiment.layout import BEST_CHECKPOINT, CHECKPOINT, RunLayout
-from swarmgnn.experiment.run import VALIDATION_SEED_OFFSET, Run, init_policy_from
-
-
-def load_run_config(run_dir: Path) -> ExperimentConfig:
-    """The config a run folder was trained with (its `config.yaml`), checked as any config is; a
-    missing folder or file, or a config.yaml that is not a readable YAML mapping, is one `RunError`."""
-    path = RunLayout(run_dir).config
-    if not run_dir.is_dir():
-        raise RunError(f"run: no such run folder {str(run_dir)!r}")
-    if not path.is_file():
-        raise RunError(f"run: {str(run_dir)!r} has no config.yaml (not a swarmgnn run folder)")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError, OSError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise RunError(f"run: {str(path)!r} is not readable YAML ({reason})") from None
-    if not isinstance(raw, dict):
-        raise RunError(f"run: {str(path)!r} must hold a mapping of sections, got {type(raw).__name__}")
-    return config_from_dict(raw)
+from swarmgnn.experiment.run import VALIDATION_SEED_OFFSET, Run, init_policy_from, load_run_config
 
 
 def check_new_run_folder(run_dir: Path, force: bool = False) -> list[Path]:
