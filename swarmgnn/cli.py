@@ -364,7 +364,7 @@ def list_cmd(
         for title, registry in sections:
             console.print(f"[bold]{title}[/bold]")
             for entry, description in registry.describe():
-                console.print(f"  {entry:<20} {description}")
+                console.print(f"  {entry:<26} {description}")
         return
     configured = [(title, registry) for title, registry in sections if registry is not EXPERTS and name in registry]
     if not configured:
