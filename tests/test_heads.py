@@ -197,6 +197,47 @@ def test_value_heads_shapes_and_mean_pooling():
     torch.testing.assert_close(v, pooled(h[:, torch.randperm(N)]))  # the team value ignores robot order
 
 
+@pytest.mark.parametrize("hidden", [(), (8,), (8, 5)])
+def test_team_context_value_is_the_mlp_of_each_robot_next_to_the_team_mean(hidden):
+    h = features()
+    head = TeamContextValueHead(H, hidden)
+    both = torch.cat([h, h.mean(dim=1, keepdim=True).expand_as(h)], dim=-1)  # [B, N, 2H]
+    torch.testing.assert_close(head(h), head.value(both))
+    assert set(head.state_dict()) == {f"value.{k}" for k in ValueHead(2 * H, hidden).state_dict()}
+
+
+@pytest.mark.parametrize("act", ["relu", "tanh", "elu"])
+def test_in_place_activations_give_the_same_values_and_gradients(act):
+    from swarmgnn.models.mlp import ACTIVATIONS, make_mlp
+
+    torch.manual_seed(0)
+    mlp = make_mlp(H, (16, 16), ACTIVATIONS[act], last_activation=True)
+    # The same Linear layers with every activation out of place.
+    reference = nn.Sequential(*(m if isinstance(m, nn.Linear) else ACTIVATIONS[act]() for m in mlp))
+    x = torch.randn(40, H)
+    results = []
+    for net in (mlp, reference):
+        net.zero_grad()
+        out = net(x)
+        out.square().sum().backward()
+        results.append((out.detach(), [p.grad.clone() for p in net.parameters()]))
+    (out, grads), (ref_out, ref_grads) = results
+    assert torch.equal(out, ref_out)
+    assert all(torch.equal(g, r) for g, r in zip(grads, ref_grads, strict=True))
+
+
+def test_robot_rows_is_the_gather_of_the_robots_rows():
+    from swarmgnn.models.actor_critic import robot_rows
+
+    node_h = torch.randn(12, 5)
+    in_order = torch.arange(12).view(3, 4)
+    assert torch.equal(robot_rows(node_h, in_order), node_h[in_order])
+    with_landmarks = torch.tensor([[0, 1], [4, 5], [8, 9]])  # two robots + two landmarks per environment
+    assert torch.equal(robot_rows(node_h, with_landmarks), node_h[with_landmarks])
+    permuted = torch.tensor([[1, 0, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11]])
+    assert torch.equal(robot_rows(node_h, permuted), node_h[permuted])
+
+
 def test_bad_head_options_are_config_errors():
     with pytest.raises(ConfigError, match="head.hidden"):
         build_head(DiscreteActions(3), H, {"hidden": [0]})

@@ -103,6 +103,18 @@ def actor_critic_config(options: Mapping[str, Any] | ActorCriticConfig | None) -
     return parse_config(ActorCriticConfig, options, "model.options")
 
 
+def robot_rows(node_h: Tensor, agent_index: Tensor) -> Tensor:
+    """`node_h[agent_index]`: the robots' rows `[B, N, H]` of node features `[V, H]`.
+
+    A view, with no gather and no scatter in the backward pass, when the robots are all the nodes in
+    order (`agent_index` is `arange(V).view(B, N)`, as in graphs without landmark nodes).
+    """
+    flat = agent_index.reshape(-1)
+    if flat.numel() == node_h.shape[0] and torch.equal(flat, torch.arange(flat.numel(), device=flat.device)):
+        return node_h.reshape(*agent_index.shape, node_h.shape[-1])
+    return node_h[agent_index]
+
+
 class ActorCritic(nn.Module):
     """Actor (backbone + action head) and critic (backbone or shared + value head) over one graph.
 
@@ -148,7 +160,7 @@ class ActorCritic(nn.Module):
     # --- actor ------------------------------------------------------------------------
     def _actor(self, graph: GraphBatch) -> tuple[Distribution, Tensor]:
         node_h = self.actor_backbone(graph)
-        return self.head(node_h[graph.agent_index], graph, node_h), node_h
+        return self.head(robot_rows(node_h, graph.agent_index), graph, node_h), node_h
 
     def distribution(self, graph: GraphBatch) -> Distribution:
         """Per-robot action distribution, batch shape `[B, N]`."""
@@ -165,7 +177,7 @@ class ActorCritic(nn.Module):
             node_h = self.critic_backbone(graph)
         else:
             node_h = actor_node_h if actor_node_h is not None else self.actor_backbone(graph)
-        h = node_h[graph.agent_index]  # [B, N, H]
+        h = robot_rows(node_h, graph.agent_index)  # [B, N, H]
         value = self.value_head(h)
         if self.team_value:
             value = value.unsqueeze(-1).expand(-1, h.shape[1])

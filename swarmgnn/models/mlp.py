@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+import torch
 from torch import Tensor, nn
 
 from swarmgnn.core.components import BackboneConfig
@@ -30,17 +31,35 @@ def activation(name: str, field: str = "model.activation") -> type[nn.Module]:
     return ACTIVATIONS[name]
 
 
+class InplaceTanh(nn.Tanh):
+    """`tanh` written over its input (the gradient reads only the output, so autograd allows it)."""
+
+    def forward(self, x: Tensor) -> Tensor:
+        return torch.tanh_(x)
+
+
+def after_linear(act: type[nn.Module]) -> nn.Module:
+    """An instance of `act` for the output of a Linear layer: in place where the activation's gradient
+    reads only its output (ReLU, Tanh), so no second `[*, width]` tensor is written; the same values."""
+    if act is nn.ReLU:
+        return nn.ReLU(inplace=True)
+    if act is nn.Tanh:
+        return InplaceTanh()
+    return act()
+
+
 def make_mlp(in_dim: int, widths: tuple[int, ...], act: type[nn.Module], last_activation: bool) -> nn.Sequential:
     """`Linear -> act` for each width in `widths`; the last activation only if `last_activation`.
 
     Maps `[*, in_dim]` to `[*, widths[-1]]` (to `[*, in_dim]`, the identity, when `widths` is empty).
+    Activations act in place on the Linear's output where they can (`after_linear`).
     """
     layers: list[nn.Module] = []
     width = in_dim
     for i, out in enumerate(widths):
         layers.append(nn.Linear(width, out))
         if last_activation or i < len(widths) - 1:
-            layers.append(act())
+            layers.append(after_linear(act))
         width = out
     return nn.Sequential(*layers)
 
