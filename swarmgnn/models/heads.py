@@ -341,10 +341,20 @@ class TeamContextValueHead(nn.Module):
 
     def __init__(self, in_dim: int, hidden: tuple[int, ...] = (64,), act: str = "tanh") -> None:
         super().__init__()
+        self.in_dim = in_dim
         self.value = ValueHead(2 * in_dim, hidden, act)
 
     def forward(self, h: Tensor) -> Tensor:
-        return self.value(torch.cat([h, h.mean(dim=1, keepdim=True).expand_as(h)], dim=-1))
+        # The first layer's `W [h_i, mean_j h_j] + b` as `W_a h_i + mean_j (W_b h_j) + b`: one matmul of h by
+        # [W_a; W_b] and a mean of its second half, without the [B, N, 2H] input (same function, other rounding).
+        trunk, out = self.value.trunk, self.value.out
+        first = trunk[0] if len(trunk) else out
+        w, width = first.weight, first.weight.shape[0]
+        u = nn.functional.linear(h, torch.cat([w[:, : self.in_dim], w[:, self.in_dim :]]))  # [B, N, 2 * width]
+        z = u[..., :width] + u[..., width:].mean(dim=1, keepdim=True) + first.bias
+        if not len(trunk):
+            return z.squeeze(-1)
+        return out(trunk[1:](z)).squeeze(-1)
 
 
 class PooledValueHead(nn.Module):
