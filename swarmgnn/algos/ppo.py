@@ -35,6 +35,7 @@ from swarmgnn.core.env import Expert, Observation, TeamEnv
 from swarmgnn.core.learner import IterationStats, Learner, tensors_to
 
 LR_SCHEDULES = ("constant", "linear")
+STAT_KEYS = ("loss", "policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction")  # update() means
 
 
 @dataclass
@@ -162,17 +163,13 @@ class PPO(Learner):
         old_values = rollout.values.flatten(0, 1)
         advantages, returns = advantages.flatten(0, 1), returns.flatten(0, 1)
         total = actions.shape[0]
-        sums = {
-            "loss": 0.0,
-            "policy_loss": 0.0,
-            "value_loss": 0.0,
-            "entropy": 0.0,
-            "approx_kl": 0.0,
-            "clip_fraction": 0.0,
-        }
+        params = [p for p in self.policy.parameters() if p.requires_grad]
+        sums = dict.fromkeys(STAT_KEYS, 0.0)
         count = 0
         for _ in range(cfg.epochs):
-            kls = []
+            # The minibatch statistics stay tensors until the epoch ends: one conversion per epoch, not six
+            # host syncs per minibatch; summed in the same order as floats.
+            stats = []
             for index in torch.randperm(total, device=actions.device).split(cfg.minibatch_size):
                 graph = self.env.graph_builder({k: v[index] for k, v in flat.items()})
                 log_prob, entropy, value = self.policy.evaluate_actions(graph, actions[index])
@@ -192,24 +189,20 @@ class PPO(Learner):
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 if cfg.max_grad_norm > 0:
-                    nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
+                    nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                 self.optimizer.step()
                 self.updates += 1
                 with torch.no_grad():
-                    approx_kl = float(((ratio - 1) - log_ratio).mean())  # the k3 estimator, >= 0
-                    clip_fraction = float(((ratio - 1).abs() > cfg.clip).float().mean())
-                kls.append(approx_kl)
-                for key, val in (
-                    ("loss", loss),
-                    ("policy_loss", policy_loss),
-                    ("value_loss", value_loss),
-                    ("entropy", entropy_mean),
-                ):
-                    sums[key] += float(val.detach())
-                sums["approx_kl"] += approx_kl
-                sums["clip_fraction"] += clip_fraction
-                count += 1
-            if cfg.target_kl is not None and sum(kls) / len(kls) > cfg.target_kl:
+                    approx_kl = ((ratio - 1) - log_ratio).mean()  # the k3 estimator, >= 0
+                    clip_fraction = ((ratio - 1).abs() > cfg.clip).float().mean()
+                    stats.append(torch.stack([loss, policy_loss, value_loss, entropy_mean, approx_kl, clip_fraction]))
+            rows = torch.stack(stats).tolist()  # [minibatches, len(STAT_KEYS)]
+            for row in rows:
+                for key, val in zip(STAT_KEYS, row, strict=True):
+                    sums[key] += val
+            count += len(rows)
+            kl = STAT_KEYS.index("approx_kl")
+            if cfg.target_kl is not None and sum(row[kl] for row in rows) / len(rows) > cfg.target_kl:
                 break
         return {k: v / max(count, 1) for k, v in sums.items()}
 
