@@ -126,5 +126,10 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
             f"| {r['collect_vs_env_only']:.2f} | {r['update_env_steps_per_s']:.0f} "
             f"| {r['update_robot_samples_per_s']:.0f} | {r['iteration_env_steps_per_s']:.0f} |"
         )
-    lines.append("")
+    lines += [
+        "",
+        "Against BenchMARL's MAPPO on VMAS navigation, both sides measured in turns in one run: "
+        "[ppo_vs_benchmarl.md](ppo_vs_benchmarl.md) (`bash scripts/benchmarl_compare.sh`).",
+        "",
+    ]
     return "\n".join(lines)
