@@ -336,6 +336,9 @@ def speed(args: argparse.Namespace) -> dict[str, Any]:
     settings = [(model, b) for model in args.models for b in args.envs]
     load_before, uptime_before = os.getloadavg(), uptime()
     print(f"uptime before: {uptime_before}", flush=True)
+    for model in args.models:
+        for side, ran in DESCRIPTIONS[model].items():
+            print(f"{LABELS[model]}, {side}: {ran}", flush=True)
     samples: dict[str, dict[str, list[dict[str, float]]]] = {}
     for r in range(args.rounds):
         for model, b in settings:
