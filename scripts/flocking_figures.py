@@ -146,7 +146,7 @@ def tables(runs: Path) -> str:
     """Markdown tables (mean ± 95% CI over the evaluation episodes) of every eval JSON."""
     head = "| cost | final vel. var. | min spacing | mean spacing | connected | collisions |"
     lines = [
-        "# Flocking (issue 5): every evaluation, 1000-step episodes, mean ± 95% CI",
+        "# Flocking with delayed communication: every evaluation, 1000-step episodes, mean ± 95% CI",
         "",
         "Written by `python scripts/flocking_figures.py table runs/flocking`; see flocking_delayed.md.",
         "",

@@ -103,7 +103,7 @@ def main() -> None:
             )
         columns = ["episode_return"] + (["metric/obstacle_collisions"] if prefix.startswith("t3") else [])
         greedy = "validation/obstacle_collisions"
-        # per run, the greedy validation episodes' contacts (logged by runs trained since session 3)
+        # per run, the greedy validation episodes' contacts (logged by runs that log validation/ columns)
         logged = [[r.get(greedy, float("nan")) for r in read_metrics(run)] for run in runs]
         validated = [[v for v in values if v == v] for values in logged]  # drop NaN (rows without validation)
         logged_greedy = prefix.startswith("t3") and all(validated)

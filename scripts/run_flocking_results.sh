@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Flocking with delayed communication (issue 5, CoRL'19): train, evaluate, plot.
+# Flocking with delayed communication (CoRL'19): train, evaluate, plot.
 # Every training run is `swarmgnn train` (DAgger against the centralized expert, 8 envs x 100 robots,
 # 200-step training episodes); every evaluation is `swarmgnn eval` on full 1000-step episodes.
 # At most two runs at a time (the CPU is shared). Run folders: runs/flocking/NAME-seedS.
