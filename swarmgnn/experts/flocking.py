@@ -34,6 +34,7 @@ from torch import Tensor
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
 from swarmgnn.graphs import open_radius_edges, radius_edges
+from swarmgnn.graphs.distance import squared_norm
 
 CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 
@@ -50,11 +51,6 @@ def potential_gradient(dp: Tensor, s: Tensor) -> Tensor:
     return -2.0 * (dp / (s * s)) + 2.0 * (dp / s)
 
 
-def squared_distances(dp: Tensor) -> Tensor:
-    """`dx dx + dy dy` of differences `[..., 2]`, each product rounded before the sum (as numpy and the graphs do)."""
-    return dp[..., 0] * dp[..., 0] + dp[..., 1] * dp[..., 1]
-
-
 def pair_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, keep: Tensor | None = None) -> tuple[Tensor, Tensor]:
     """Sums over each robot's incoming edges (neighbour j -> robot i) `[B, N, 2]` each:
     `sum_j (v_i - v_j)` and `sum_j grad U`, the latter only over the edges where `keep` `[E]` holds."""
@@ -62,7 +58,7 @@ def pair_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, keep: Tensor | None 
     src, dst = edge_index[0], edge_index[1]
     flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
     dp = flat_pos[dst] - flat_pos[src]
-    grad = potential_gradient(dp, squared_distances(dp))
+    grad = potential_gradient(dp, squared_norm(dp))
     if keep is not None:
         grad = grad * keep.unsqueeze(-1).to(grad.dtype)
     dv = flat_vel[dst] - flat_vel[src]
@@ -79,7 +75,7 @@ def consensus_all(vel: Tensor) -> Tensor:
 def dense_potential_sum(pos: Tensor) -> Tensor:
     """`sum_{j != i} grad U` over every pair `[B, N, 2]` (O(B N^2) memory)."""
     dp = pos.unsqueeze(2) - pos.unsqueeze(1)  # [B, N, N, 2]: p_i - p_j
-    s = squared_distances(dp)
+    s = squared_norm(dp)
     s.diagonal(dim1=1, dim2=2).fill_(math.inf)
     return potential_gradient(dp, s).sum(2)
 
@@ -94,7 +90,7 @@ def _potential_edges(state: dict[str, Tensor], cutoff: str) -> tuple[Tensor, Ten
     if edges is None or math.sqrt(radius) > radius:
         edges = radius_edges(pos, math.sqrt(radius) * (1 + 1e-12) + 1e-300)
     flat = pos.reshape(-1, 2)
-    s = squared_distances(flat[edges[1]] - flat[edges[0]])
+    s = squared_norm(flat[edges[1]] - flat[edges[0]])
     return edges, s <= radius
 
 
@@ -152,6 +148,6 @@ class LocalFlockingExpert(_FlockingExpert):
         keep = None
         if self.cutoff == "sqrt_radius":
             flat = pos.reshape(-1, 2)
-            keep = squared_distances(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
+            keep = squared_norm(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
         dv_sum, grad_sum = pair_sums(pos, vel, edges, keep)
         return -grad_sum - dv_sum

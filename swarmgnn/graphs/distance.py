@@ -19,6 +19,15 @@ def add_square(d2: Tensor | None, diff: Tensor) -> Tensor:
     return square if d2 is None else d2.add_(square)
 
 
+def squared_norm(diff: Tensor) -> Tensor:
+    """`sum_k diff[..., k]^2` of differences `[..., D]` -> `[...]`, by the same rule (each product
+    rounded, coordinates summed in order); leaves `diff` as it is."""
+    d2 = diff[..., 0] * diff[..., 0]
+    for k in range(1, diff.shape[-1]):
+        d2 = d2 + diff[..., k] * diff[..., k]
+    return d2
+
+
 def pairwise_sq_dist(pos: Tensor) -> Tensor:
     """`[B, N, N]` squared distances of `[B, N, D]` positions, entry [b, i, j] = |p_j - p_i|^2,
     one dimension at a time (no [B, N, N, D] temporary)."""

@@ -59,6 +59,9 @@ class PointFlockingEnv:
         features: "sum" or "mean" over the neighbours. reset_scaling: "density" (start disc of
             radius sqrt(N / 10)) or "reference" (gym-flock's N^(1/4)); see `reset.py`.
         dtype: "float32" or "float64".
+
+    The settings arrive checked: `make_task("point_flocking", ...)` parses them through
+    `PointFlockingTask`, whose bounds and rules (N >= 3, radius topology) are the env's.
     """
 
     def __init__(
@@ -79,14 +82,6 @@ class PointFlockingEnv:
         reset_scaling: str = "density",
         dtype: str = "float32",
     ) -> None:
-        for name, value in (("num_envs", num_envs), ("n_agents", n_agents), ("max_steps", max_steps)):
-            if not isinstance(value, int) or value < 1:
-                raise ConfigError(f"task.{name}", f"must be an integer >= 1, got {value!r}")
-        if n_agents < 3:
-            raise ConfigError("task.n_agents", f"needs >= 3 robots (each starts with 2 neighbours), got {n_agents}")
-        for name, value in (("comm_radius", comm_radius), ("v_max", v_max), ("dt", dt), ("accel_scale", accel_scale)):
-            if value <= 0:
-                raise ConfigError(f"task.{name}", f"must be > 0, got {value}")
         self.device = torch.device(device)
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.comm_radius, self.v_max, self.dt = float(comm_radius), float(v_max), float(dt)

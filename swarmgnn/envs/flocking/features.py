@@ -14,6 +14,7 @@ from torch import Tensor
 
 from swarmgnn.graphs import knn_edges
 from swarmgnn.graphs.delayed import incoming_mean
+from swarmgnn.graphs.distance import squared_norm
 
 OBS_DIM = 6
 AGGREGATIONS = ("sum", "mean")
@@ -36,7 +37,7 @@ def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor, aggregation: st
     flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
     dp = flat_pos[dst] - flat_pos[src]
     dv = flat_vel[dst] - flat_vel[src]
-    s = (dp[:, 0] * dp[:, 0] + dp[:, 1] * dp[:, 1]).unsqueeze(-1)
+    s = squared_norm(dp).unsqueeze(-1)
     safe = torch.where(s > 0, s, torch.ones_like(s))
     inv4 = torch.where(s > 0, dp / (safe * safe), torch.zeros_like(dp))
     inv2 = torch.where(s > 0, dp / safe, torch.zeros_like(dp))
