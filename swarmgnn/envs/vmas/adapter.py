@@ -93,7 +93,10 @@ class VmasTeamEnv:
             k=knn_k,
             max_neighbours=max_neighbours,
         )
-        self.metric_names = tuple(scenario.step_metrics())
+        # How each metric is reduced over an episode ("sum" or "last"); the values of each step come
+        # from the scenario's `current_metrics()`, computed once per step in its post_step.
+        self._metric_modes = {name: mode for name, (_, mode) in scenario.step_metrics().items()}
+        self.metric_names = tuple(self._metric_modes)
         self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
         self._return = torch.zeros(num_envs, device=self.device)
         self._sums = {name: torch.zeros(num_envs, device=self.device) for name in self.metric_names}
@@ -196,10 +199,10 @@ class VmasTeamEnv:
         team_reward = reward[:, 0] if self.scenario.shared_reward else reward.sum(dim=-1)
         self._steps += 1
         self._return += team_reward
-        metrics = self.scenario.step_metrics()
-        for name, (value, mode) in metrics.items():
+        metrics = self.scenario.current_metrics()
+        for name, mode in self._metric_modes.items():
             if mode == "sum":
-                self._sums[name] += value
+                self._sums[name] += metrics[name]
 
         obs = self._observe(agent_obs)
         terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
@@ -209,8 +212,8 @@ class VmasTeamEnv:
         final_obs = obs
         if bool(done.any()):
             info["episode_return"] = self._return.clone()
-            for name, (value, mode) in metrics.items():
-                info[f"metric/{name}"] = (self._sums[name] if mode == "sum" else value).clone()
+            for name, mode in self._metric_modes.items():
+                info[f"metric/{name}"] = (self._sums[name] if mode == "sum" else metrics[name]).clone()
             final_obs = {k: v.clone() for k, v in obs.items()}
             obs = self._reset_done(done)
         return StepResult(obs, reward, terminated, truncated, final_obs, info)

@@ -22,6 +22,7 @@ from vmas.scenarios.navigation import Scenario as VmasNavigation
 from vmas.simulator.core import Agent, World
 
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.envs.vmas.swarm import metric_values
 
 
 class Navigation(VmasNavigation):
@@ -127,4 +128,8 @@ class Navigation(VmasNavigation):
 
     def info_metrics(self) -> dict[str, Tensor]:
         """`step_metrics()` values alone: `{name: [B] float}`."""
-        return {name: value for name, (value, _) in self.step_metrics().items()}
+        return metric_values(self.step_metrics())
+
+    def current_metrics(self) -> dict[str, Tensor]:
+        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
+        return self._info

@@ -54,6 +54,11 @@ def check_alias(config: Config, name: str, alias: str, path: str) -> None:
         )
 
 
+def metric_values(metrics: dict[str, tuple[Tensor, str]]) -> dict[str, Tensor]:
+    """`{name: (value, mode)}` of `step_metrics()` -> `{name: value}`."""
+    return {name: value for name, (value, _) in metrics.items()}
+
+
 def grid_offsets(n: int, spacing: float, device: torch.device) -> Tensor:
     """Offsets `[n, 2]` of n robots on a square grid with the given spacing, centred on 0."""
     side = math.ceil(math.sqrt(n))
@@ -269,7 +274,11 @@ class GoToPosition(BaseScenario):
 
     def info_metrics(self) -> dict[str, Tensor]:
         """`step_metrics()` values alone: `{name: [B] float}`."""
-        return {name: value for name, (value, _) in self.step_metrics().items()}
+        return metric_values(self.step_metrics())
+
+    def current_metrics(self) -> dict[str, Tensor]:
+        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
+        return self._info
 
     def info(self, agent: Agent) -> dict[str, Tensor]:
         """The team's metrics of the current state, `{name: [B] float}`, the same for every agent."""
