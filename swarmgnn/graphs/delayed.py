@@ -47,8 +47,16 @@ def neighbour_mean(values: Tensor, edge_index: Tensor) -> Tensor:
         values: `[V, C]` node values.
         edge_index: `[2, E]` (source, target) node ids.
     Returns:
-        `[V, C]`; zeros for nodes without incoming edges.
+        `[V, C]`; zeros for nodes without incoming edges. CPU float32/float64 values go through
+        one compiled pass over the edges (`mean_kernel`, the same bits).
     """
+    if values.device.type == "cpu" and values.dtype in (torch.float32, torch.float64):
+        from swarmgnn.graphs.mean_kernel import neighbour_mean_into
+
+        out = torch.empty_like(values, memory_format=torch.contiguous_format)
+        src, dst = edge_index[0].contiguous(), edge_index[1].contiguous()
+        neighbour_mean_into(values.detach().contiguous().numpy(), src.numpy(), dst.numpy(), out.numpy())
+        return out
     return incoming_mean(values.index_select(0, edge_index[0]), edge_index, values.shape[0])
 
 

@@ -26,7 +26,6 @@ from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.graphs.checks import check_pos, check_radius, method_error
-from swarmgnn.graphs.distance import sq_dist
 from swarmgnn.graphs.nearest import nearest_per_target
 from swarmgnn.graphs.radius_cells import torch_cell_pairs
 from swarmgnn.graphs.radius_compiled import compiled_pairs, compiled_supports
@@ -71,9 +70,11 @@ def radius_edges_with_stats(
     loop: bool = False,
     max_neighbours: int | None = None,
     method: str = "auto",
+    strict: bool = False,
 ) -> tuple[Tensor, int]:
     """`radius_edges` without the warning: returns `(edge_index [2, E], n_dropped)`, where
-    `n_dropped` is how many edges within the radius the `max_neighbours` cap removed."""
+    `n_dropped` is how many edges within the radius the `max_neighbours` cap removed. With
+    `strict` only the pairs with `sum((p_j - p_i)^2) < r^2` (strictly inside) count."""
     check_pos(pos)
     pos = pos.detach()
     check_radius(radius, "radius")
@@ -87,7 +88,7 @@ def radius_edges_with_stats(
     if max_neighbours is not None and max_neighbours < 1:
         raise ConfigError("max_neighbours", f"must be >= 1 or None, got {max_neighbours}")
     want_d2 = max_neighbours is not None
-    edge_index, d2 = backend(pos, radius, loop=loop, want_d2=want_d2)
+    edge_index, d2 = backend(pos, radius, loop=loop, want_d2=want_d2, strict=strict)
     dropped = 0
     if max_neighbours is not None:
         keep = nearest_per_target(edge_index[1], edge_index[0], d2, max_neighbours, b * n)
@@ -100,9 +101,7 @@ def radius_edges_with_stats(
 def open_radius_edges(pos: Tensor, radius: float, *, method: str = "auto") -> Tensor:
     """Edges j -> i with `sum((p_j - p_i)^2) < r^2`, strictly inside the radius (gym-flock's test);
     `radius_edges` less the pairs at exactly r. Same order, same rounding."""
-    edge_index = radius_edges(pos, radius, method=method)
-    flat = pos.reshape(-1, pos.shape[-1])
-    return edge_index[:, sq_dist(flat, edge_index[0], edge_index[1]) < radius * radius]
+    return radius_edges_with_stats(pos, radius, method=method, strict=True)[0]
 
 
 def warn_dropped(dropped: int, max_neighbours: int | None, stacklevel: int = 2) -> None:
@@ -123,14 +122,16 @@ def use_dense(batch: int, n: int) -> bool:
     return batch * n * n <= 12_500 + 30 * batch * n
 
 
-def _cells(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tuple[Tensor, Tensor | None]:
+def _cells(pos: Tensor, radius: float, *, loop: bool, want_d2: bool, strict: bool) -> tuple[Tensor, Tensor | None]:
     """The "cells" backend: compiled where `compiled_supports(pos)`, vectorized elsewhere."""
     if compiled_supports(pos):
-        return compiled_pairs(pos, radius, loop=loop, want_d2=want_d2)
-    return torch_cell_pairs(pos, radius, loop=loop, want_d2=want_d2)
+        return compiled_pairs(pos, radius, loop=loop, want_d2=want_d2, strict=strict)
+    return torch_cell_pairs(pos, radius, loop=loop, want_d2=want_d2, strict=strict)
 
 
-def _cells_compiled(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) -> tuple[Tensor, Tensor | None]:
+def _cells_compiled(
+    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, strict: bool
+) -> tuple[Tensor, Tensor | None]:
     """The "cells_compiled" backend: the compiled cell list, or an error where it cannot run."""
     if not compiled_supports(pos):
         raise ConfigError(
@@ -138,10 +139,10 @@ def _cells_compiled(pos: Tensor, radius: float, *, loop: bool, want_d2: bool) ->
             "'cells_compiled' needs CPU float32/float64 positions with D <= 3, "
             f"got {pos.device.type} {pos.dtype} D = {pos.shape[-1]}",
         )
-    return compiled_pairs(pos, radius, loop=loop, want_d2=want_d2)
+    return compiled_pairs(pos, radius, loop=loop, want_d2=want_d2, strict=strict)
 
 
-# method -> backend `(pos [B, N, D], radius, *, loop, want_d2) -> (edge_index [2, E], d2 [E] or None)`;
+# method -> backend `(pos [B, N, D], radius, *, loop, want_d2, strict) -> (edge_index [2, E], d2 [E] or None)`;
 # "auto" picks "dense" or "cells" per call from B and N.
 _BACKENDS: dict[str, Callable[..., tuple[Tensor, Tensor | None]]] = {
     "dense": dense_pairs,

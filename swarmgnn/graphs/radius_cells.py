@@ -37,14 +37,15 @@ CELLS_PER_RADIUS = 2
 
 
 def torch_cell_pairs(
-    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, use_numpy: bool = True
+    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, strict: bool = False, use_numpy: bool = True
 ) -> tuple[Tensor, Tensor | None]:
     """Radius pairs by the vectorized cell list.
 
     Args:
         pos: `[B, N, D]` finite positions; radius: r > 0 (inclusive); loop: add i -> i for every
-        node; want_d2: also return each edge's squared distance; use_numpy: integer primitives
-            through numpy on the CPU (`index_ops`).
+        node; want_d2: also return each edge's squared distance; strict: only pairs with
+        squared distance < r^2 (the open disc); use_numpy: integer primitives through numpy on
+        the CPU (`index_ops`).
     Returns:
         `(edge_index [2, E], d2 [E] or None)`, sorted by (target, source).
     """
@@ -59,7 +60,9 @@ def torch_cell_pairs(
     # Each unordered pair is visited once, from the target that comes first in sorted order;
     # the edges are mirrored afterwards.
     lo, hi = candidate_ranges(cells, cells.sorted_key, forward=True)
-    src_p, dst_p = close_in_ranges(flat.index_select(0, cells.order), None, lo, hi, radius, use_numpy=use_numpy)
+    src_p, dst_p = close_in_ranges(
+        flat.index_select(0, cells.order), None, lo, hi, radius, strict=strict, use_numpy=use_numpy
+    )
     a = cells.order.index_select(0, src_p)
     bb = cells.order.index_select(0, dst_p)
     src, dst = [a, bb], [bb, a]
@@ -154,13 +157,21 @@ def candidate_ranges(cells: Cells, key: Tensor, *, forward: bool) -> tuple[Tenso
 
 
 def close_in_ranges(
-    sorted_pos: Tensor, targets: Tensor | None, lo: Tensor, hi: Tensor, radius: float, *, use_numpy: bool
+    sorted_pos: Tensor,
+    targets: Tensor | None,
+    lo: Tensor,
+    hi: Tensor,
+    radius: float,
+    *,
+    strict: bool = False,
+    use_numpy: bool,
 ) -> tuple[Tensor, Tensor]:
     """Pairs within `radius` among candidate ranges of sorted positions.
 
     Args:
         sorted_pos: `[V, D]` positions in cell order. targets: `[M]` sorted positions of the
             targets, or None for all V in order. lo, hi: `[M, R]` candidate ranges [lo, hi).
+        strict: squared distance < r^2 instead of <= r^2.
     Returns:
         `(src_p, dst_p)`: sorted positions of the sources and targets of the close pairs.
     """
@@ -172,7 +183,8 @@ def close_in_ranges(
     src_p = ranges(lo.view(-1), counts, total, use_numpy=use_numpy)
     ids = torch.arange(lo.shape[0], device=device) if targets is None else targets
     dst_p = repeat(ids, per_target, total, use_numpy=use_numpy)
-    close = flatnonzero(sq_dist(sorted_pos, src_p, dst_p) <= radius * radius, use_numpy=use_numpy)
+    d2 = sq_dist(sorted_pos, src_p, dst_p)
+    close = flatnonzero(d2 < radius * radius if strict else d2 <= radius * radius, use_numpy=use_numpy)
     return src_p.index_select(0, close), dst_p.index_select(0, close)
 
 

@@ -39,13 +39,20 @@ def compiled_supports(pos: Tensor) -> bool:
 
 
 def compiled_pairs(
-    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, parallel_min_nodes: int = PARALLEL_MIN_NODES
+    pos: Tensor,
+    radius: float,
+    *,
+    loop: bool,
+    want_d2: bool,
+    strict: bool = False,
+    parallel_min_nodes: int = PARALLEL_MIN_NODES,
 ) -> tuple[Tensor, Tensor | None]:
     """Radius pairs by the compiled cell list.
 
     Args:
         pos: `[B, N, D]` finite positions that `compiled_supports`; radius: r > 0 (inclusive);
         loop: add i -> i for every node; want_d2: also return each edge's squared distance;
+        strict: only pairs with squared distance < r^2 (the open disc);
         parallel_min_nodes: from this many nodes (B N) the steps run in parallel on
             min(torch's, numba's) thread count, below it on one thread.
     Returns:
@@ -57,11 +64,11 @@ def compiled_pairs(
     if v == 0:
         return torch.empty(2, 0, dtype=torch.long), (flat.new_empty(0) if want_d2 else None)
     check_finite(pos)
-    edge_index = _compiled_edges(pos, radius, loop, parallel_min_nodes)
+    edge_index = _compiled_edges(pos, radius, loop, strict, parallel_min_nodes)
     return edge_index, (sq_dist(flat, edge_index[0], edge_index[1]) if want_d2 else None)
 
 
-def _compiled_edges(pos: Tensor, radius: float, loop: bool, parallel_min_nodes: int) -> Tensor:
+def _compiled_edges(pos: Tensor, radius: float, loop: bool, strict: bool, parallel_min_nodes: int) -> Tensor:
     """`edge_index [2, E]` of `[B, N, D]` CPU positions, sorted by (dst, src), on one thread or
     on numba's pool."""
     import numba
@@ -75,12 +82,12 @@ def _compiled_edges(pos: Tensor, radius: float, loop: bool, parallel_min_nodes: 
     torch_threads = torch.get_num_threads()
     threads = min(torch_threads, numba.config.NUMBA_NUM_THREADS) if v >= parallel_min_nodes else 1
     if threads == 1:  # the plain build: no OpenMP at all
-        return _compiled_steps(flat, n, radius, loop, ws, cell_kernel.kernels(d, parallel=False), chunks=1)
+        return _compiled_steps(flat, n, radius, loop, strict, ws, cell_kernel.kernels(d, parallel=False), chunks=1)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
         steps = cell_kernel.kernels(d, parallel=True)
-        edge_index = _compiled_steps(flat, n, radius, loop, ws, steps, chunks=4 * threads)
+        edge_index = _compiled_steps(flat, n, radius, loop, strict, ws, steps, chunks=4 * threads)
     finally:
         numba.set_num_threads(before)
         if torch.get_num_threads() != torch_threads:
@@ -92,7 +99,14 @@ def _compiled_edges(pos: Tensor, radius: float, loop: bool, parallel_min_nodes: 
 
 
 def _compiled_steps(
-    flat: np.ndarray, n: int, radius: float, loop: bool, ws: scratch.Workspace, steps: Kernels, chunks: int
+    flat: np.ndarray,
+    n: int,
+    radius: float,
+    loop: bool,
+    strict: bool,
+    ws: scratch.Workspace,
+    steps: Kernels,
+    chunks: int,
 ) -> Tensor:
     """`_compiled_edges` on `[V, D]` positions of environments of n nodes, with the compiled
     `steps` in `chunks` blocks (parallel ones on numba's current thread count)."""
@@ -125,6 +139,8 @@ def _compiled_steps(
     chunk_at, reach = steps.candidate_counts(skey, first, strides, chunks)
     pair_lo, pair_hi = (ws.take(name, (int(chunk_at[-1]),), np.int32) for name in ("pair_lo", "pair_hi"))
     radius_sq = flat.dtype.type(radius * radius)
+    if strict:  # d2 < r^2 is d2 <= the float just below r^2
+        radius_sq = np.nextafter(radius_sq, flat.dtype.type(-np.inf))
     chunk_end = steps.close_pairs(spos, skey, first, strides, radius_sq, chunk_at, pair_lo, pair_hi)
     n_pairs = int((chunk_end - chunk_at[:-1]).sum())
     lists = ws.take("lists", (2 * n_pairs,), np.int32)

@@ -15,20 +15,21 @@ _PAIR_TABLE_MAX = 1 << 18  # entries; a cached table is at most 4 MiB
 
 
 def dense_pairs(
-    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, use_numpy: bool = True
+    pos: Tensor, radius: float, *, loop: bool, want_d2: bool, strict: bool = False, use_numpy: bool = True
 ) -> tuple[Tensor, Tensor | None]:
     """Radius pairs by all-pairs distances.
 
     Args:
         pos: `[B, N, D]` positions; radius: r > 0 (inclusive); loop: add i -> i for every node;
-        want_d2: also return each edge's squared distance; use_numpy: integer primitives
-            through numpy on the CPU (`index_ops`).
+        want_d2: also return each edge's squared distance; strict: only pairs with squared
+            distance < r^2 (the open disc); use_numpy: integer primitives through numpy on the
+            CPU (`index_ops`).
     Returns:
         `(edge_index [2, E], d2 [E] or None)`, sorted by (target, source).
     """
     b, n, _ = pos.shape
     d2 = pairwise_sq_dist(pos)  # [B, N(target), N(source)]
-    close = d2 <= radius * radius
+    close = d2 < radius * radius if strict else d2 <= radius * radius
     if not loop:
         close.diagonal(dim1=1, dim2=2).fill_(False)
     flat = flatnonzero(close.view(-1), use_numpy=use_numpy)  # (b N + i) N + j, ascending: sorted by (target, source)
