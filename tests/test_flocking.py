@@ -14,7 +14,14 @@ from scipy.sparse.csgraph import connected_components
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.envs import make_task
 from swarmgnn.envs.flocking import comm_edges
-from swarmgnn.envs.flocking.features import is_connected, local_features, velocity_variance
+from swarmgnn.envs.flocking.features import (
+    is_connected,
+    local_features,
+    neighbour_sums,
+    neighbour_sums_torch,
+    potential_gradient,
+    velocity_variance,
+)
 from swarmgnn.envs.flocking.reset import disc_radius
 from swarmgnn.experts import EXPERTS
 from swarmgnn.experts.flocking import (
@@ -24,8 +31,16 @@ from swarmgnn.experts.flocking import (
     dense_potential_sum,
     potential,
 )
-from swarmgnn.graphs import open_radius_edges
-from swarmgnn.graphs.delayed import DelayedAggregation, dense_delayed_step, normalized_adjacency
+from swarmgnn.graphs import open_radius_edges, radius_edges
+from swarmgnn.graphs.delayed import (
+    DelayedAggregation,
+    dense_delayed_step,
+    incoming_mean,
+    neighbour_mean,
+    normalized_adjacency,
+)
+from swarmgnn.graphs.distance import sq_dist, squared_norm
+from swarmgnn.graphs.radius import RADIUS_METHODS
 
 
 def _spread_positions(b: int, n: int, seed: int) -> torch.Tensor:
@@ -341,3 +356,90 @@ def test_trajectories_from_gym_flocks_starts_match_it(run: str, dtype: str) -> N
         obs = result.obs
         costs.append(float(-result.info["team_reward"][0]))
     np.testing.assert_allclose(costs, REFERENCE[f"{run}/costs"], rtol=cost_tolerance)
+
+
+# --- shared per-edge sums --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", RADIUS_METHODS)
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_open_radius_edges_are_the_inclusive_ones_strictly_inside(method: str, dtype: torch.dtype) -> None:
+    g = torch.Generator().manual_seed(12)
+    lattice = torch.stack(torch.meshgrid(torch.arange(6.0), torch.arange(6.0), indexing="ij"), -1).reshape(1, 36, 2)
+    for pos, radius in ((lattice * 0.5, 1.0), (lattice * 0.5, 0.5), (3.0 * torch.rand(3, 40, 2, generator=g), 0.3)):
+        pos = pos.to(dtype)
+        inclusive = radius_edges(pos, radius, method=method)
+        flat = pos.reshape(-1, 2)
+        inside = inclusive[:, sq_dist(flat, inclusive[0], inclusive[1]) < radius * radius]
+        got = open_radius_edges(pos, radius, method=method)
+        assert torch.equal(got, inside)
+    assert got.shape[1] > 0 and inclusive.shape[1] > 0
+
+
+def _sums_case(dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(13)
+    pos = (2.5 * torch.rand(3, 30, 2, generator=g, dtype=torch.float64)).to(dtype)
+    pos[1, 4] = pos[1, 7]  # two robots at one point: 0 in the features, nan in the gradient
+    vel = torch.randn(3, 30, 2, generator=g, dtype=torch.float64).to(dtype)
+    return pos, vel, comm_edges(pos, 1.0)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_neighbour_sums_give_the_bits_of_the_torch_ones(dtype: torch.dtype) -> None:
+    pos, vel, edges = _sums_case(dtype)
+    compiled, reference = neighbour_sums(pos, vel, edges, 0.3), neighbour_sums_torch(pos, vel, edges, 0.3)
+    for got, want in zip(compiled, reference, strict=True):
+        assert got.dtype == want.dtype and torch.equal(got.nan_to_num(7.0), want.nan_to_num(7.0))
+    assert compiled.grad.isnan().any() and compiled.features.isfinite().all()
+    # the pieces, against their direct definitions
+    flat_pos, flat_vel = pos.reshape(-1, 2), vel.reshape(-1, 2)
+    dp = flat_pos[edges[1]] - flat_pos[edges[0]]
+    grad = torch.zeros_like(flat_pos).index_add_(0, edges[1], potential_gradient(dp, squared_norm(dp)))
+    dv = torch.zeros_like(flat_vel).index_add_(0, edges[1], flat_vel[edges[1]] - flat_vel[edges[0]])
+    assert torch.equal(compiled.grad.reshape(-1, 2).nan_to_num(7.0), grad.nan_to_num(7.0))
+    assert torch.equal(compiled.dv.reshape(-1, 2), dv)
+    distance = torch.cdist(pos.double(), pos.double())
+    pairs = ((distance * distance < 0.3 * 0.3) & ~torch.eye(30, dtype=torch.bool)).sum((1, 2)) // 2
+    assert torch.equal(compiled.close_pairs, pairs) and pairs.sum() > 0
+    degree = torch.zeros(90, dtype=dtype).index_add_(0, edges[1], torch.ones(edges.shape[1], dtype=dtype))
+    assert torch.equal(compiled.degree.reshape(-1), degree)
+
+
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+@pytest.mark.parametrize("name", ["flocking_central", "flocking_local"])
+def test_experts_given_the_envs_edge_sums_act_as_when_computing_them(name: str, dtype: str) -> None:
+    env = make_task("point_flocking", num_envs=3, n_agents=25, seed=0, max_steps=4, levels=2, dtype=dtype)
+    expert = EXPERTS.get(name)(env.action_space, 0)
+    env.reset(seed=3)
+    for _ in range(6):  # through an episode end: the reset environments' sums are fresh too
+        state = env.state()
+        assert {"comm_dv_sum", "comm_grad_sum"} <= set(state)
+        fresh = {k: v for k, v in state.items() if k not in ("comm_dv_sum", "comm_grad_sum")}
+        no_graph = {k: v for k, v in fresh.items() if k != "comm_edges"}
+        actions = expert.act(state)
+        assert torch.equal(actions, expert.act(fresh)) and torch.equal(actions, expert.act(no_graph))
+        env.step(actions)
+
+
+def test_collisions_are_the_close_pairs_at_every_step() -> None:
+    for collision_dist in (0.3, 1.5):  # within the communication radius, and beyond it
+        env = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=3, collision_dist=collision_dist)
+        env.reset(seed=1)
+        expected = torch.zeros(2)
+        for _ in range(3):
+            result = env.step(torch.zeros(2, 12, 2))
+            pos = env.pos if not result.truncated.any() else result.final_obs["pos"]
+            d2 = squared_norm(pos.unsqueeze(2) - pos.unsqueeze(1))
+            expected += torch.triu(d2 < collision_dist * collision_dist, diagonal=1).sum((1, 2))
+        assert torch.equal(result.info["metric/collisions"], expected) and expected.sum() > 0
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_neighbour_mean_gives_the_bits_of_the_torch_one(dtype: torch.dtype) -> None:
+    g = torch.Generator().manual_seed(14)
+    pos = 3.0 * torch.rand(4, 30, 2, generator=g, dtype=dtype)
+    edges = comm_edges(pos, 0.8)
+    values = torch.randn(120, 12, generator=g, dtype=dtype)
+    want = incoming_mean(values.index_select(0, edges[0]), edges, 120)
+    assert torch.equal(neighbour_mean(values, edges), want)
+    assert (want == 0).all(dim=1).any()  # a robot without neighbours

@@ -21,7 +21,9 @@ actions in [-1, 1].
 The sums run over the env's communication graph (`state["comm_edges"]`, neighbour j -> robot i,
 s < r^2), so both experts cost O(B (N + E)); a cutoff beyond the graph builds its own radius graph.
 They read the env's `state()`: `pos`, `vel` `[B, N, 2]`, `comm_radius`, `accel_scale` `[B]`, and
-`comm_edges` `[2, E]` when the env provides it.
+when the env provides them `comm_edges` `[2, E]` and the sums over those edges, `comm_dv_sum` and
+`comm_grad_sum` `[B, N, 2]` (the point_flocking env computes them with its observation,
+`envs.flocking.features.neighbour_sums`; without them the experts compute the same sums).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import ActionSpace, ContinuousActions
+from swarmgnn.envs.flocking.features import neighbour_sums, potential_gradient
 from swarmgnn.graphs import open_radius_edges, radius_edges
 from swarmgnn.graphs.distance import squared_norm
 
@@ -42,13 +45,6 @@ CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 def potential(r: Tensor) -> Tensor:
     """U(r) = 1/r^2 + log(r^2), elementwise."""
     return 1.0 / r**2 + torch.log(r**2)
-
-
-def potential_gradient(dp: Tensor, s: Tensor) -> Tensor:
-    """grad_{p_i} U for pair differences `dp = p_i - p_j` `[..., 2]` and squared distances `s` `[...]`,
-    in gym-flock's order of operations: `-2 dp / (s s) + 2 dp / s`."""
-    s = s.unsqueeze(-1)
-    return -2.0 * (dp / (s * s)) + 2.0 * (dp / s)
 
 
 def pair_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, keep: Tensor | None = None) -> tuple[Tensor, Tensor]:
@@ -80,12 +76,24 @@ def dense_potential_sum(pos: Tensor) -> Tensor:
     return potential_gradient(dp, s).sum(2)
 
 
-def _potential_edges(state: dict[str, Tensor], cutoff: str) -> tuple[Tensor, Tensor | None]:
-    """The edges the potential sums over and which of them count, for `cutoff` "radius" or "sqrt_radius"."""
+def comm_sums(state: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+    """`(sum_j (v_i - v_j), sum_j grad U)` `[B, N, 2]` each over the communication graph (s < r^2):
+    the state's `comm_dv_sum` and `comm_grad_sum` where it has them, else computed from its
+    `comm_edges` (or a radius graph of its own)."""
+    if "comm_grad_sum" in state:
+        return state["comm_dv_sum"], state["comm_grad_sum"]
+    pos = state["pos"]
+    edges = state.get("comm_edges")
+    if edges is None:
+        edges = open_radius_edges(pos, float(state["comm_radius"][0]))
+    sums = neighbour_sums(pos, state["vel"], edges)
+    return sums.dv, sums.grad
+
+
+def _sqrt_radius_edges(state: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+    """The edges of the "sqrt_radius" potential and which of them count."""
     pos, radius = state["pos"], float(state["comm_radius"][0])
     edges = state.get("comm_edges")
-    if cutoff == "radius":
-        return (edges if edges is not None else open_radius_edges(pos, radius)), None
     # gym-flock's potential_grad: gradient 0 where s > r (s = r^2 compared with r itself).
     if edges is None or math.sqrt(radius) > radius:
         edges = radius_edges(pos, math.sqrt(radius) * (1 + 1e-12) + 1e-300)
@@ -129,9 +137,10 @@ class CentralizedFlockingExpert(_FlockingExpert):
         pos, vel = state["pos"], state["vel"]
         if self.cutoff == "all_pairs":
             grad_sum = dense_potential_sum(pos)
+        elif self.cutoff == "sqrt_radius":
+            grad_sum = pair_sums(pos, vel, *_sqrt_radius_edges(state))[1]
         else:
-            edges, keep = _potential_edges(state, self.cutoff)
-            grad_sum = pair_sums(pos, vel, edges, keep)[1]
+            grad_sum = comm_sums(state)[1]
         return -grad_sum - consensus_all(vel)
 
 
@@ -141,13 +150,14 @@ class LocalFlockingExpert(_FlockingExpert):
     cutoffs = ("radius", "sqrt_radius")
 
     def acceleration(self, state: dict[str, Tensor]) -> Tensor:
+        if self.cutoff == "radius":
+            dv_sum, grad_sum = comm_sums(state)
+            return -grad_sum - dv_sum
         pos, vel = state["pos"], state["vel"]
         edges = state.get("comm_edges")
         if edges is None:
             edges = open_radius_edges(pos, float(state["comm_radius"][0]))
-        keep = None
-        if self.cutoff == "sqrt_radius":
-            flat = pos.reshape(-1, 2)
-            keep = squared_norm(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
+        flat = pos.reshape(-1, 2)
+        keep = squared_norm(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
         dv_sum, grad_sum = pair_sums(pos, vel, edges, keep)
         return -grad_sum - dv_sum

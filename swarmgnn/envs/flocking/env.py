@@ -19,9 +19,11 @@ from swarmgnn.core.spaces import ContinuousActions
 from swarmgnn.envs.flocking.features import (
     AGGREGATIONS,
     OBS_DIM,
+    NeighbourSums,
+    aggregate,
     is_connected,
-    local_features,
     nearest_distances,
+    neighbour_sums,
     velocity_variance,
 )
 from swarmgnn.envs.flocking.graph import FlockingGraphBuilder, comm_edges
@@ -96,13 +98,19 @@ class PointFlockingEnv:
         self.pos = torch.zeros(num_envs, n_agents, 2, device=self.device, dtype=self.dtype)
         self.vel = torch.zeros_like(self.pos)
         self._edges = torch.zeros(2, 0, dtype=torch.long, device=self.device)
+        # Close pairs are counted on the communication graph where it holds them all.
+        self._close_dist = collision_dist if collision_dist <= self.comm_radius else 0.0
+        self._sums = self._neighbour_sums()
         self._steps = torch.zeros(num_envs, dtype=torch.long, device=self.device)
         self._cost = torch.zeros(num_envs, device=self.device, dtype=self.dtype)
         self._collisions = torch.zeros(num_envs, device=self.device)
 
     def state(self) -> dict[str, Tensor]:
-        """What the experts need: `pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]`; and
-        `comm_edges` `[2, E]`, the communication graph of the current observation (neighbour j -> robot i)."""
+        """What the experts need: `pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]`;
+        `comm_edges` `[2, E]`, the communication graph of the current observation (neighbour j -> robot i);
+        and the sums over those edges that the observation was built from (`features.neighbour_sums`),
+        `comm_dv_sum` `[B, N, 2]` (`sum_j (v_i - v_j)`) and `comm_grad_sum` `[B, N, 2]`
+        (`sum_j grad_{p_i} U`, the potential's gradient)."""
         full = torch.full((self.num_envs,), 1.0, device=self.device, dtype=self.dtype)
         return {
             "pos": self.pos,
@@ -110,6 +118,8 @@ class PointFlockingEnv:
             "comm_radius": full * self.comm_radius,
             "accel_scale": full * self.accel_scale,
             "comm_edges": self._edges,
+            "comm_dv_sum": self._sums.dv,
+            "comm_grad_sum": self._sums.grad,
         }
 
     def get_state(self) -> dict[str, Any]:
@@ -141,6 +151,7 @@ class PointFlockingEnv:
         self._cost = state["cost"].to(device).clone()
         self._collisions = state["collisions"].to(device).clone()
         self._edges = state["edges"].to(device).clone()
+        self._sums = self._neighbour_sums()
 
     def reset(self, seed: int | None = None) -> Observation:
         if seed is not None:
@@ -174,9 +185,13 @@ class PointFlockingEnv:
             dtype=self.dtype,
         )
 
+    def _neighbour_sums(self) -> NeighbourSums:
+        return neighbour_sums(self.pos, self.vel, self._edges, self._close_dist)
+
     def _observe(self) -> Observation:
         self._edges = comm_edges(self.pos, self.comm_radius)
-        x = local_features(self.pos, self.vel, self._edges, self.features)
+        self._sums = self._neighbour_sums()
+        x = aggregate(self._sums, self.features)
         return {"x": self.delay.step(x, self._edges), "pos": self.pos}
 
     def step(self, actions: Tensor) -> StepResult:
@@ -206,12 +221,13 @@ class PointFlockingEnv:
         return StepResult(obs, reward, terminated, truncated, final_obs, info)
 
     def _count_close_pairs(self) -> Tensor:
-        edges = self._edges if self.collision_dist <= self.comm_radius else comm_edges(self.pos, self.collision_dist)
-        flat = self.pos.reshape(-1, 2)
-        src, dst = edges[0], edges[1]
-        close = ((flat[src] - flat[dst]).norm(dim=-1) < self.collision_dist) & (src < dst)
-        counts = torch.zeros(self.num_envs, device=self.device)
-        return counts.index_add_(0, dst[close] // self.n_agents, torch.ones_like(dst[close], dtype=counts.dtype))
+        """`[B]` robot pairs with squared distance below collision_dist^2, each once."""
+        if self.collision_dist <= self.comm_radius:
+            return self._sums.close_pairs
+        src, dst = comm_edges(self.pos, self.collision_dist)
+        counts = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        ordered = src < dst
+        return counts.index_add_(0, dst[ordered] // self.n_agents, torch.ones_like(dst[ordered]))
 
     def _episode_info(self) -> dict[str, Tensor]:
         nearest = nearest_distances(self.pos)
@@ -234,8 +250,8 @@ class PointFlockingEnv:
         self._cost[done] = 0.0
         self._collisions[done] = 0.0
         self._edges = comm_edges(self.pos, self.comm_radius)
-        x = local_features(self.pos, self.vel, self._edges, self.features)
-        return {"x": self.delay.restart(done, x), "pos": self.pos}
+        self._sums = self._neighbour_sums()
+        return {"x": self.delay.restart(done, aggregate(self._sums, self.features)), "pos": self.pos}
 
 
 @dataclass

@@ -9,15 +9,107 @@ communication graph as `edge_index [2, E]` over flattened ids `b * N + i`
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 import torch
 from torch import Tensor
 
 from swarmgnn.graphs import knn_edges
-from swarmgnn.graphs.delayed import incoming_mean
 from swarmgnn.graphs.distance import squared_norm
 
 OBS_DIM = 6
 AGGREGATIONS = ("sum", "mean")
+_COMPILED_DTYPES = {torch.float32: np.float32, torch.float64: np.float64}
+
+
+class NeighbourSums(NamedTuple):
+    """Sums over each robot's incoming communication edges (neighbour j -> robot i), from one
+    pass over the edges (`neighbour_sums`).
+
+    Attributes:
+        features: `[B, N, 6]` the summed local features (`local_features` with "sum").
+        grad: `[B, N, 2]` `sum_j grad_{p_i} U(|p_i - p_j|)` (`potential_gradient`; nan for a
+            neighbour at distance 0).
+        degree: `[B, N]` the number of neighbours, in the dtype of the positions.
+        close_pairs: `[B]` int64, the pairs (each once) closer than `close_dist`.
+    """
+
+    features: Tensor
+    grad: Tensor
+    degree: Tensor
+    close_pairs: Tensor
+
+    @property
+    def dv(self) -> Tensor:
+        """`[B, N, 2]` `sum_j (v_i - v_j)`: the velocity columns of `features`."""
+        return self.features[..., 0::3]
+
+
+def potential_gradient(dp: Tensor, s: Tensor) -> Tensor:
+    """grad_{p_i} U of the flocking potential U(r) = 1/r^2 + log(r^2), for pair differences
+    `dp = p_i - p_j` `[..., 2]` and squared distances `s` `[...]`, in gym-flock's order of
+    operations: `-2 dp / (s s) + 2 dp / s`."""
+    s = s.unsqueeze(-1)
+    return -2.0 * (dp / (s * s)) + 2.0 * (dp / s)
+
+
+def neighbour_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, close_dist: float = 0.0) -> NeighbourSums:
+    """The local features, the potential gradient, the degrees and the close pairs over the
+    communication graph, each edge's differences computed once: a compiled pass over the edges
+    for CPU float32/float64 tensors (`sums_kernel`), `neighbour_sums_torch` elsewhere (the same
+    bits).
+
+    Args:
+        pos, vel: `[B, N, 2]`. edge_index: `[2, E]` (neighbour j -> robot i), both directions of
+            every pair. close_dist: pairs with `s < close_dist^2` count as close.
+    """
+    scalar = _COMPILED_DTYPES.get(pos.dtype)
+    if pos.device.type != "cpu" or scalar is None or vel.dtype != pos.dtype:
+        return neighbour_sums_torch(pos, vel, edge_index, close_dist)
+    from swarmgnn.envs.flocking.sums_kernel import edge_sums
+
+    b, n, _ = pos.shape
+    features = pos.new_empty(b, n, OBS_DIM)
+    grad, degree = pos.new_empty(b, n, 2), pos.new_empty(b, n)
+    close_pairs = torch.empty(b, dtype=torch.long)
+    edge_sums(
+        pos.detach().reshape(b * n, 2).contiguous().numpy(),
+        vel.detach().reshape(b * n, 2).contiguous().numpy(),
+        edge_index[0].contiguous().numpy(),
+        edge_index[1].contiguous().numpy(),
+        n,
+        scalar(2.0),
+        scalar(close_dist * close_dist),
+        features.view(b * n, OBS_DIM).numpy(),
+        grad.view(b * n, 2).numpy(),
+        degree.view(b * n).numpy(),
+        close_pairs.numpy(),
+    )
+    return NeighbourSums(features, grad, degree, close_pairs)
+
+
+def neighbour_sums_torch(pos: Tensor, vel: Tensor, edge_index: Tensor, close_dist: float = 0.0) -> NeighbourSums:
+    """`neighbour_sums` in torch (any device): the per-edge terms, then `index_add_` per target."""
+    b, n, _ = pos.shape
+    src, dst = edge_index[0], edge_index[1]
+    flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
+    dp = flat_pos[dst] - flat_pos[src]
+    dv = flat_vel[dst] - flat_vel[src]
+    s = squared_norm(dp)
+    grad = potential_gradient(dp, s)
+    positive = (s > 0).unsqueeze(-1)
+    inv4 = torch.where(positive, dp / (s * s).unsqueeze(-1), torch.zeros_like(dp))
+    inv2 = torch.where(positive, dp / s.unsqueeze(-1), torch.zeros_like(dp))
+    per_edge = torch.stack([dv[:, 0], inv4[:, 0], inv2[:, 0], dv[:, 1], inv4[:, 1], inv2[:, 1]], dim=-1)
+    features = pos.new_zeros(b * n, OBS_DIM).index_add_(0, dst, per_edge)
+    grad_sum = pos.new_zeros(b * n, 2).index_add_(0, dst, grad)
+    degree = pos.new_zeros(b * n).index_add_(0, dst, torch.ones_like(s))
+    close = (src < dst) & (s < close_dist * close_dist)
+    close_pairs = torch.zeros(b, dtype=torch.long, device=pos.device).index_add_(
+        0, dst[close] // n, torch.ones_like(dst[close])
+    )
+    return NeighbourSums(features.view(b, n, OBS_DIM), grad_sum.view(b, n, 2), degree.view(b, n), close_pairs)
 
 
 def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor, aggregation: str = "mean") -> Tensor:
@@ -32,20 +124,15 @@ def local_features(pos: Tensor, vel: Tensor, edge_index: Tensor, aggregation: st
     Returns:
         `[B, N, 6]`; zeros for robots without neighbours.
     """
-    b, n, _ = pos.shape
-    src, dst = edge_index[0], edge_index[1]
-    flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
-    dp = flat_pos[dst] - flat_pos[src]
-    dv = flat_vel[dst] - flat_vel[src]
-    s = squared_norm(dp).unsqueeze(-1)
-    safe = torch.where(s > 0, s, torch.ones_like(s))
-    inv4 = torch.where(s > 0, dp / (safe * safe), torch.zeros_like(dp))
-    inv2 = torch.where(s > 0, dp / safe, torch.zeros_like(dp))
-    per_edge = torch.stack([dv[:, 0], inv4[:, 0], inv2[:, 0], dv[:, 1], inv4[:, 1], inv2[:, 1]], dim=-1)
+    return aggregate(neighbour_sums(pos, vel, edge_index), aggregation)
+
+
+def aggregate(sums: NeighbourSums, aggregation: str) -> Tensor:
+    """The local features `[B, N, 6]` from `neighbour_sums`: the sums, or with "mean" divided by
+    the degree (zeros without neighbours)."""
     if aggregation == "mean":
-        return incoming_mean(per_edge, edge_index, b * n).view(b, n, OBS_DIM)
-    summed = torch.zeros(b * n, OBS_DIM, dtype=per_edge.dtype, device=per_edge.device)
-    return summed.index_add_(0, dst, per_edge).view(b, n, OBS_DIM)
+        return sums.features / sums.degree.clamp_min(1.0).unsqueeze(-1)
+    return sums.features
 
 
 def velocity_variance(vel: Tensor) -> Tensor:
