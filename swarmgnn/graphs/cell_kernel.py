@@ -394,14 +394,19 @@ def _row_value(lists: np.ndarray, a: int, m: int, k: int, self_id: int, loop: bo
     return _UNUSED
 
 
+_SORT_BLOCKS = 64  # blocks of targets in sorted_edges, each with its own row buffer
+
+
 def sorted_edges(
     lists: np.ndarray, start: np.ndarray, degree: np.ndarray, offset: np.ndarray, loop: bool, out: np.ndarray
 ) -> None:
     """`edge_index` sorted by (target, source) from `neighbour_lists`' output (i's neighbours
     are the sources of the edges into i), with i -> i for every node when `loop`.
 
-    Rows of up to 8 sources (most: about 6 on average) go through a sorting network; longer
-    ones are ranked by counting the smaller entries (ids are unique).
+    Rows of up to 8 sources (most: about 6 on average) go through a sorting network; rows of up
+    to 16 are copied into a buffer padded to 16 and each entry is ranked by counting the smaller
+    ones over all 16 (a fixed, branch-free loop); longer ones are ranked over the row itself
+    (ids are unique).
     Args:
         offset: `[V + 1]` int64, where each target's row starts in `out` (its last entry is E).
     Fills:
@@ -409,34 +414,54 @@ def sorted_edges(
     """
     v = degree.size
     extra = 1 if loop else 0
-    for i in numba.prange(v):
-        a, m, at = start[i], degree[i], offset[i]
-        if m + extra <= 8:
-            row = _sort8(
-                _row_value(lists, a, m, 0, i, loop),
-                _row_value(lists, a, m, 1, i, loop),
-                _row_value(lists, a, m, 2, i, loop),
-                _row_value(lists, a, m, 3, i, loop),
-                _row_value(lists, a, m, 4, i, loop),
-                _row_value(lists, a, m, 5, i, loop),
-                _row_value(lists, a, m, 6, i, loop),
-                _row_value(lists, a, m, 7, i, loop),
-            )
-            for x in range(m + extra):
-                out[0, at + x] = row[x]
-                out[1, at + x] = i
-            continue
-        below_self = 0
-        for x in range(a, a + m):
-            rank = extra * (i < lists[x])
-            for y in range(a, a + m):
-                rank += lists[y] < lists[x]
-            out[0, at + rank] = lists[x]
-            out[1, at + rank] = i
-            below_self += lists[x] < i
-        if loop:
-            out[0, at + below_self] = i
-            out[1, at + below_self] = i
+    bounds = _block_bounds(v, _SORT_BLOCKS)
+    for c in numba.prange(_SORT_BLOCKS):
+        row = np.empty(16, np.int32)
+        for i in range(bounds[c], bounds[c + 1]):
+            a, m, at = start[i], degree[i], offset[i]
+            if m + extra <= 8:
+                short = _sort8(
+                    _row_value(lists, a, m, 0, i, loop),
+                    _row_value(lists, a, m, 1, i, loop),
+                    _row_value(lists, a, m, 2, i, loop),
+                    _row_value(lists, a, m, 3, i, loop),
+                    _row_value(lists, a, m, 4, i, loop),
+                    _row_value(lists, a, m, 5, i, loop),
+                    _row_value(lists, a, m, 6, i, loop),
+                    _row_value(lists, a, m, 7, i, loop),
+                )
+                for x in range(m + extra):
+                    out[0, at + x] = short[x]
+                    out[1, at + x] = i
+            elif m + extra <= 16:
+                for x in range(16):
+                    row[x] = _row_value(lists, a, m, x, i, loop)
+                for x in range(m + extra):
+                    rank = 0
+                    for y in range(16):
+                        rank += row[y] < row[x]
+                    out[0, at + rank] = row[x]
+                    out[1, at + rank] = i
+            else:
+                _rank_long_row(lists, a, m, i, loop, at, out)
+
+
+@numba.njit(inline="always", **_JIT)
+def _rank_long_row(lists: np.ndarray, a: int, m: int, i: int, loop: bool, at: int, out: np.ndarray) -> None:
+    """Writes the row of m neighbours at lists[a:] (and i itself with `loop`) sorted into out
+    from column `at`, each entry at its rank."""
+    extra = 1 if loop else 0
+    below_self = 0
+    for x in range(a, a + m):
+        rank = extra * (i < lists[x])
+        for y in range(a, a + m):
+            rank += lists[y] < lists[x]
+        out[0, at + rank] = lists[x]
+        out[1, at + rank] = i
+        below_self += lists[x] < i
+    if loop:
+        out[0, at + below_self] = i
+        out[1, at + below_self] = i
 
 
 class Kernels(NamedTuple):

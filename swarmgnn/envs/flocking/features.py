@@ -136,8 +136,10 @@ def aggregate(sums: NeighbourSums, aggregation: str) -> Tensor:
 
 
 def velocity_variance(vel: Tensor) -> Tensor:
-    """Team cost `[B]`: var(vx) + var(vy) over the N robots (population variance)."""
-    return vel.var(dim=1, unbiased=False).sum(-1)
+    """Team cost `[B]`: var(vx) + var(vy) over the N robots (population variance, two passes:
+    the mean, then the mean squared deviation)."""
+    deviation = vel - vel.mean(dim=1, keepdim=True)
+    return (deviation * deviation).mean(dim=1).sum(-1)
 
 
 def degrees(edge_index: Tensor, num_nodes: int) -> Tensor:
