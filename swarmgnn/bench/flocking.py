@@ -226,6 +226,11 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
         )
     lines += [
         "",
+        "The expert reads the sums over the communication edges that the env computes with its",
+        "observation, in the same pass over the edges (`comm_dv_sum`, `comm_grad_sum` in `state()`),",
+        "so they count in the step, not in the expert's share. gym-flock's speed on the same machine:",
+        "scripts/reference/compare_flocking_speed.sh (both interleaved).",
+        "",
         "## Delayed aggregation: sparse vs the dense operator (one env, K = 3, F = 6, r = 1)",
         "",
         "| N | edges | sparse (ms) | dense (ms) | speed-up | sparse given graph (ms) | dense given operator (ms) "
