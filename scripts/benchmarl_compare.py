@@ -45,13 +45,20 @@ EPOCHS = 4
 MINIBATCH = 800  # frames (env-steps of all robots) per gradient step
 MAX_STEPS = 100
 GAT_WIDTH = 64
+# MAPPO's critic as BenchMARL's, one value per environment from the whole team, but permutation invariant and
+# team-size agnostic (a DeepSets critic): Linear(8, 64) + tanh per robot, the team's mean, then the 256 x 256 MLP
+# once per environment: Linear(64, 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1). BenchMARL: Linear(4 x 6,
+# 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1) on the concatenated observations.
+TEAM_CRITIC: dict[str, Any] = {
+    "critic": {"backbone": "mlp", "hidden": [64], "activation": "tanh"},
+    "critic_mode": "mappo_team",
+    "value_hidden": [256, 256],
+}
 SWARMGNN_MODELS: dict[str, dict[str, Any]] = {
     "mlp": {
         "actor": {"backbone": "mlp", "hidden": [256, 256], "activation": "tanh"},
-        "critic": {"backbone": "mlp", "hidden": [256, 256], "activation": "tanh"},
-        "critic_mode": "mappo",
+        **TEAM_CRITIC,
         "head": {"hidden": []},
-        "value_hidden": [],
     },
     "gat": {
         "actor": {
@@ -62,20 +69,24 @@ SWARMGNN_MODELS: dict[str, dict[str, Any]] = {
             "self_loops": True,
             "residual": False,
         },
-        "critic": {"backbone": "mlp", "hidden": [256, 256], "activation": "tanh"},
-        "critic_mode": "mappo",
+        **TEAM_CRITIC,
         "head": {"hidden": []},
-        "value_hidden": [],
     },
 }
-SWARMGNN_MODELS["mlp-ippo"] = {**SWARMGNN_MODELS["mlp"], "critic_mode": "ippo"}
+SWARMGNN_MODELS["mlp-ippo"] = {
+    **SWARMGNN_MODELS["mlp"],
+    "critic": {"backbone": "mlp", "hidden": [256, 256], "activation": "tanh"},
+    "critic_mode": "ippo",
+    "value_hidden": [],
+}
 MODELS = tuple(SWARMGNN_MODELS)  # "mlp" and "gat" run MAPPO; "mlp-ippo" the MLPs with IPPO on both sides
 LABELS = {"mlp": "MLP, MAPPO", "gat": "GAT, MAPPO", "mlp-ippo": "MLP, IPPO"}
 DESCRIPTIONS = {
     "mlp": {
         "swarmgnn": "actor `{backbone: mlp, hidden: [256, 256], activation: tanh}` + Linear(256, 9) logits; critic "
-        "`critic_mode: mappo` with its own `{backbone: mlp, hidden: [256, 256], activation: tanh}` per robot, "
-        "value Linear(512, 1) of [robot's embedding, team's mean embedding] (one value per robot)",
+        "`critic_mode: mappo_team` with its own `{backbone: mlp, hidden: [64], activation: tanh}` per robot, the "
+        "team's mean embedding, then `value_hidden: [256, 256]` (Linear(64, 256) + tanh + Linear(256, 256) + tanh + "
+        "Linear(256, 1)) once per environment: one value for the team",
         "benchmarl": "actor `MlpConfig(num_cells=[256, 256], activation_class=Tanh)` (shared by the robots) -> 9 "
         "logits; critic the same `MlpConfig`, centralised (`share_param_critic`: one value per environment from "
         "the 4 robots' concatenated observations)",
@@ -661,16 +672,14 @@ def speed_lines(result: dict[str, Any]) -> list[str]:
 
 # Multiply-adds of one forward pass per robot and frame (the Linear layers; GAT's attention and messages are small).
 WORK_NOTE = [
-    "**The work each side does.** The two MAPPO critics are different functions: swarmgnn's `mappo` gives each "
-    "robot its own value from its critic embedding and the team's mean embedding, so its 256 x 256 MLP runs once "
-    "per robot (3,200 rows per minibatch of 800 frames); BenchMARL's MAPPO critic (`share_param_critic`) runs once "
-    "per environment on the 4 robots' concatenated observations (800 rows) and gives the team one value. Per robot "
-    "and frame, one forward pass of the networks is about 138,000 multiply-adds for swarmgnn (actor 70,000 + critic "
-    "68,000) against 87,000 for BenchMARL (actor 69,000 + a quarter of its critic's 72,000) with the MLP actor, and "
-    "about 74,000 against 24,000 with the GAT actor: 1.6 and 3 times the arithmetic, which the update does four "
-    "times over. Both updates are mostly these matrix products on one thread, so with these critics swarmgnn's "
-    "update is the slower one (its collection is close to BenchMARL's: the collection ratios). The IPPO rows give "
-    "both sides the same work (a critic per robot on the robot's own features): they compare the implementations.",
+    "**The work each side does.** Both MAPPO critics give the team one value per environment. BenchMARL's "
+    "(`share_param_critic`) is an MLP on the 4 robots' concatenated observations (800 rows per minibatch of 800 "
+    "frames); swarmgnn's (`critic_mode: mappo_team`) is a DeepSets critic: each robot's features through one "
+    "64-wide layer (3,200 rows), the team's mean, then the 256 x 256 MLP once per environment (800 rows), so it "
+    "does not depend on the team's size or order. Per frame the critics' forward pass is about 84,000 multiply-adds "
+    "for swarmgnn against 72,000 for BenchMARL; per robot and frame, actor and critic together about 91,000 against "
+    "87,000 with the MLP actor, and about 27,000 against 24,000 with the GAT actor. The IPPO rows give both sides a "
+    "critic per robot on the robot's own features.",
 ]
 
 
