@@ -2,6 +2,8 @@
 
 python scripts/flocking_figures.py plots RUNS_DIR OUT_DIR       # cost vs K, settings, team size
 python scripts/flocking_figures.py gif RUN OUT.gif [--steps 400]  # learned policy vs local controller
+python scripts/flocking_figures.py table RUNS_DIR               # every evaluation, all metrics
+python scripts/flocking_figures.py summary RUNS_DIR             # the tables of flocking_delayed.md
 """
 
 from __future__ import annotations
@@ -30,30 +32,44 @@ def _eval(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def _cost(results: dict, policy: str, n: int | None = None) -> tuple[float, float]:
+def _stats(results: dict, policy: str, n: int | None = None) -> dict:
     sizes = results["sizes"]
-    stats = sizes[str(n) if n is not None else next(iter(sizes))][policy]["metric/cost"]
+    return sizes[str(n) if n is not None else next(iter(sizes))][policy]
+
+
+def _cost(results: dict, policy: str, n: int | None = None) -> tuple[float, float]:
+    stats = _stats(results, policy, n)["metric/cost"]
     return stats["mean"], stats["ci95"]
 
 
-# The K sweeps: run-name suffix -> communication radius (N = 100, v_max = 3.0).
-SWEEPS = {"": "1.0", "_r0.5": "0.5"}
+def _connected(results: dict, policy: str, n: int | None = None) -> float:
+    """Share of the evaluation episodes whose flock ends connected."""
+    return float(_stats(results, policy, n)["metric/connected"]["mean"])
 
 
-def k_sweep(runs: Path, suffix: str = "") -> dict[str, list]:
-    """Per K: mean cost of each seed's trained policy (runs `flocking_k{K}{suffix}-seed*`), and
-    the experts' costs at the sweep's radius (N = 100)."""
-    table: dict[str, list] = {"K": [], "seeds": [], "mean": []}
+# The cost-vs-K sweeps (configs/flocking_corl19.yaml, 8 episodes side by side): radius -> run-name stem; the
+# same K = 3 runs in the original regime (one environment) are `corl19_k3_r{radius}-seed0`.
+SWEEPS = {"1.0": "corl19x8_k{k}_r1.0", "0.5": "corl19x8_k{k}_r0.5"}
+TEAM_SIZE_RUN = "corl19x8_k3_r1.0-seed0"
+SCALINGS = {"density": "start disc sqrt(N/10) (fixed density)", "reference": "start disc N^(1/4) (gym-flock's)"}
+
+
+def k_sweep(runs: Path, radius: str) -> dict[str, list]:
+    """Per K: each seed's trained policy (cost, connected share), and the experts' at the sweep's radius."""
+    table: dict[str, list] = {"K": [], "seeds": [], "connected": [], "mean": []}
+    stem = SWEEPS[radius]
     for k in (1, 2, 3, 4):
-        paths = sorted(runs.glob(f"flocking_k{k}{suffix}-seed*/eval/trained.json"))
-        costs = [_cost(_eval(p), "trained")[0] for p in paths]
+        paths = sorted(runs.glob(stem.format(k=k) + "-seed*/eval/trained.json"))
+        results = [_eval(p) for p in paths]
+        costs = [_cost(r, "trained") for r in results]
         table["K"].append(k)
         table["seeds"].append(costs)
-        table["mean"].append(float(np.mean(costs)) if costs else float("nan"))
-    base = next(iter(sorted(runs.glob(f"flocking_k3{suffix}-seed*/eval"))), None)
+        table["connected"].append([_connected(r, "trained") for r in results])
+        table["mean"].append(float(np.mean([c[0] for c in costs])) if costs else float("nan"))
+    base = runs / (stem.format(k=3) + "-seed0") / "eval"
     for name in EXPERTS:
-        found = base is not None and (base / f"{name}.json").exists()
-        table[name] = [_cost(_eval(base / f"{name}.json"), name)[0]] if found else [float("nan")]
+        path = base / f"{name}.json"
+        table[name] = [_cost(_eval(path), name), _connected(_eval(path), name)] if path.exists() else None
     return table
 
 
@@ -61,13 +77,14 @@ def plots(runs: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, len(SWEEPS), figsize=(9, 3.5), dpi=110, sharey=True)
     colours = {"flocking_central": "tab:green", "flocking_local": "tab:red"}
-    for ax, (suffix, radius) in zip(axes, SWEEPS.items(), strict=True):
-        table = k_sweep(runs, suffix)
+    for ax, radius in zip(axes, SWEEPS, strict=True):
+        table = k_sweep(runs, radius)
         for k, costs in zip(table["K"], table["seeds"], strict=True):
-            ax.scatter([k] * len(costs), costs, color="tab:blue", s=18, zorder=3)
+            ax.scatter([k] * len(costs), [c[0] for c in costs], color="tab:blue", s=18, zorder=3)
         ax.plot(table["K"], table["mean"], color="tab:blue", marker="o", label="delayed filter (DAgger), mean of seeds")
         for name in EXPERTS:
-            ax.axhline(table[name][0], color=colours[name], linestyle="--", label=LABELS[name])
+            if table[name] is not None:
+                ax.axhline(table[name][0][0], color=colours[name], linestyle="--", label=LABELS[name])
         ax.set_yscale("log")
         ax.set_xticks(table["K"])
         ax.set_xlabel("K (hops of delayed aggregation)")
@@ -78,41 +95,32 @@ def plots(runs: Path, out: Path) -> None:
     fig.savefig(out / "flocking_cost_vs_k.png")
     plt.close(fig)
 
-    settings = [("r", v, f"flocking_k3_r{v}") for v in ("0.5", "2.0", "4.0")]
-    settings += [("v_max", v, f"flocking_k3_v{v}") for v in ("0.5", "1.5", "4.5")]
-    rows = []
-    for key, value, name in settings:
-        folder = next(iter(sorted(runs.glob(f"{name}-seed*/eval"))), None)
-        if folder is None or not (folder / "trained.json").exists():
-            continue
-        row = [f"{key}={value}", _cost(_eval(folder / "trained.json"), "trained")[0]]
-        row += [_cost(_eval(folder / f"{e}.json"), e)[0] for e in EXPERTS]
-        rows.append(row)
+    rows = settings_rows(runs)
     if rows:
-        fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
+        fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
         x = np.arange(len(rows))
         for i, (label, colour) in enumerate(
             (("K=3 delayed filter", "tab:blue"), (LABELS[EXPERTS[0]], "tab:green"), (LABELS[EXPERTS[1]], "tab:red"))
         ):
-            ax.bar(x + (i - 1) * 0.27, [r[1 + i] for r in rows], width=0.27, color=colour, label=label)
-        ax.set_xticks(x, [r[0] for r in rows])
+            ax.bar(x + (i - 1) * 0.27, [r[1 + i][0] for r in rows], width=0.27, color=colour, label=label)
+        ax.set_xticks(x, [r[0] for r in rows], fontsize=7)
         ax.set_yscale("log")
         ax.set_ylabel("episode cost (1000 steps)")
-        ax.set_title("K = 3 retrained per setting (N = 100)")
+        ax.set_title("K = 3 retrained per setting (N = 100, shorter regime)")
         ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out / "flocking_settings.png")
         plt.close(fig)
 
-    folder = runs / "flocking_k3-seed0" / "eval"
-    if (folder / "trained_sizes.json").exists():
-        fig, ax = plt.subplots(figsize=(5, 3.5), dpi=110)
+    folder = runs / TEAM_SIZE_RUN / "eval"
+    fig, axes = plt.subplots(1, len(SCALINGS), figsize=(9, 3.5), dpi=110, sharey=True)
+    for ax, (scaling, title) in zip(axes, SCALINGS.items(), strict=True):
         for policy, colour, label in (
             ("trained", "tab:blue", "K=3 policy trained at N=100"),
             ("flocking_central", "tab:green", LABELS["flocking_central"]),
             ("flocking_local", "tab:red", LABELS["flocking_local"]),
         ):
-            path = folder / f"{policy}_sizes.json"
+            path = folder / f"{policy}_sizes_{scaling}.json"
             if not path.exists():
                 continue
             results = _eval(path)
@@ -121,17 +129,129 @@ def plots(runs: Path, out: Path) -> None:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("team size N")
-        ax.set_ylabel("episode cost (1000 steps)")
-        ax.set_title("zero-shot across team sizes (r = 1.0)")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "flocking_team_size.png")
-        plt.close(fig)
+        ax.set_title(f"zero-shot, r = 1.0, {title}", fontsize=8)
+    axes[0].set_ylabel("episode cost (1000 steps)")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "flocking_team_size.png")
+    plt.close(fig)
+
+
+def settings_rows(runs: Path) -> list[list]:
+    """Per setting of the shorter regime: label, then (cost, ci95, connected) of K = 3 and of both experts."""
+    settings = [("r = 1.0", "flocking_k3")]
+    settings += [(f"r = {v}", f"flocking_k3_r{v}") for v in ("0.5", "2.0", "4.0")]
+    settings += [(f"v_max = {v}", f"flocking_k3_v{v}") for v in ("0.5", "1.5", "4.5")]
+    settings += [("accel 100 (paper era)", "flocking_k3_a100")]
+    rows = []
+    for label, name in settings:
+        folder = runs / f"{name}-seed0" / "eval"
+        paths = [folder / "trained.json"] + [folder / f"{e}.json" for e in EXPERTS]
+        if not all(p.exists() for p in paths):
+            continue
+        row: list = [label]
+        for path, policy in zip(paths, ("trained", *EXPERTS), strict=True):
+            results = _eval(path)
+            row.append((*_cost(results, policy), _connected(results, policy)))
+        rows.append(row)
+    return rows
+
+
+def _num(x: float) -> str:
+    return f"{x:,.0f}" if x >= 1000 else f"{x:.1f}"
+
+
+def summary(runs: Path) -> str:
+    """The tables of flocking_delayed.md: cost vs K per radius, the other settings, team sizes."""
+    lines: list[str] = []
+    for radius in SWEEPS:
+        table = k_sweep(runs, radius)
+        central = table["flocking_central"]
+        lines += [
+            f"### r = {radius}",
+            "",
+            "| policy | seed 0 | seed 1 | mean | / centralized | / K=1 | connected at the end |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        k1 = table["mean"][0]
+        rows = zip(table["K"], table["seeds"], table["connected"], table["mean"], strict=True)
+        for k, costs, connected, mean in rows:
+            cells = [f"{_num(c)} ± {_num(ci)}" for c, ci in costs] + [""] * (2 - len(costs))
+            ratio = f"{mean / central[0][0]:.2f}x" if central else ""
+            shares = ", ".join(f"{x:.2f}" for x in connected)
+            lines.append(
+                f"| delayed filter K = {k} | {cells[0]} | {cells[1]} | {_num(mean)} | {ratio} | {mean / k1:.2f} "
+                f"| {shares} |"
+            )
+        for name in EXPERTS:
+            if table[name] is not None:
+                (cost, ci), connected = table[name]
+                ratio = f"{cost / central[0][0]:.2f}x" if central else ""
+                lines.append(f"| {LABELS[name]} | {_num(cost)} ± {_num(ci)} | | | {ratio} | | {connected:.2f} |")
+        lines.append("")
+    lines += [
+        "### K = 3, seed 0: one environment (the original) against 8 episodes side by side",
+        "",
+        "| r | one environment | 8 side by side | connected (one, 8) |",
+        "|---|---|---|---|",
+    ]
+    for radius, stem in SWEEPS.items():
+        paths = [
+            runs / f"corl19_k3_r{radius}-seed0/eval/trained.json",
+            runs / (stem.format(k=3) + "-seed0/eval/trained.json"),
+        ]
+        if all(p.exists() for p in paths):
+            one, eight = (_eval(p) for p in paths)
+            (c1, ci1), (c8, ci8) = _cost(one, "trained"), _cost(eight, "trained")
+            lines.append(
+                f"| {radius} | {_num(c1)} ± {_num(ci1)} | {_num(c8)} ± {_num(ci8)} "
+                f"| {_connected(one, 'trained'):.2f}, {_connected(eight, 'trained'):.2f} |"
+            )
+    lines.append("")
+    rows = settings_rows(runs)
+    if rows:
+        lines += [
+            "### Other settings (K = 3, shorter regime, seed 0)",
+            "",
+            "| setting | K = 3 delayed filter | centralized expert | local controller | K = 3 / centralized "
+            "| connected (K = 3, central, local) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for label, trained, central, local in rows:
+            lines.append(
+                f"| {label} | {_num(trained[0])} ± {_num(trained[1])} | {_num(central[0])} ± {_num(central[1])} "
+                f"| {_num(local[0])} ± {_num(local[1])} | {trained[0] / central[0]:.2f}x "
+                f"| {trained[2]:.2f}, {central[2]:.2f}, {local[2]:.2f} |"
+            )
+        lines.append("")
+    folder = runs / TEAM_SIZE_RUN / "eval"
+    for scaling, title in SCALINGS.items():
+        paths = {p: folder / f"{p}_sizes_{scaling}.json" for p in ("trained", *EXPERTS)}
+        if not all(path.exists() for path in paths.values()):
+            continue
+        results = {p: _eval(path) for p, path in paths.items()}
+        lines += [
+            f"### Team sizes, {title}",
+            "",
+            "| N | K = 3 policy (trained at N = 100) | centralized expert | local controller | policy / centralized "
+            "| connected (policy, central, local) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for n in sorted(int(k) for k in results["trained"]["sizes"]):
+            cost = {p: _cost(r, p, n) for p, r in results.items()}
+            conn = ", ".join(f"{_connected(r, p, n):.2f}" for p, r in results.items())
+            lines.append(
+                f"| {n:,} | {_num(cost['trained'][0])} ± {_num(cost['trained'][1])} "
+                f"| {_num(cost['flocking_central'][0])} ± {_num(cost['flocking_central'][1])} "
+                f"| {_num(cost['flocking_local'][0])} ± {_num(cost['flocking_local'][1])} "
+                f"| {cost['trained'][0] / cost['flocking_central'][0]:.2f}x | {conn} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _row(results: dict, policy: str, n: int | None = None) -> str:
-    sizes = results["sizes"]
-    stats = sizes[str(n) if n is not None else next(iter(sizes))][policy]
+    stats = _stats(results, policy, n)
 
     def cell(key: str, digits: int) -> str:
         return f"{stats[key]['mean']:.{digits}f} ± {stats[key]['ci95']:.{digits}f}"
@@ -153,19 +273,21 @@ def tables(runs: Path) -> str:
         "| run | policy " + head,
         "|---|---|---|---|---|---|---|---|",
     ]
-    for folder in sorted(runs.glob("flocking_k*-seed*/eval")):
+    folders = sorted(runs.glob("corl19*-seed*/eval")) + sorted(runs.glob("flocking_k3*-seed*/eval"))
+    for folder in folders:
         for name in ("trained", *EXPERTS):
             path = folder / f"{name}.json"
             if path.exists():
                 lines.append(f"| {folder.parent.name} | {name} | {_row(_eval(path), name)} |")
-    folder = runs / "flocking_k3-seed0" / "eval"
-    lines += ["", "| N | policy " + head, "|---|---|---|---|---|---|---|---|"]
-    for name in ("trained", *EXPERTS):
-        path = folder / f"{name}_sizes.json"
-        if path.exists():
-            results = _eval(path)
-            for n in sorted(int(k) for k in results["sizes"]):
-                lines.append(f"| {n} | {name} | {_row(results, name, n)} |")
+    folder = runs / TEAM_SIZE_RUN / "eval"
+    for scaling in SCALINGS:
+        lines += ["", f"reset scaling: {scaling}", "", "| N | policy " + head, "|---|---|---|---|---|---|---|---|"]
+        for name in ("trained", *EXPERTS):
+            path = folder / f"{name}_sizes_{scaling}.json"
+            if path.exists():
+                results = _eval(path)
+                for n in sorted(int(k) for k in results["sizes"]):
+                    lines.append(f"| {n} | {name} | {_row(results, name, n)} |")
     return "\n".join(lines)
 
 
@@ -226,12 +348,16 @@ def main() -> None:
     g.add_argument("--seed", type=int, default=10_000)
     t = sub.add_parser("table")
     t.add_argument("runs", type=Path)
+    m = sub.add_parser("summary")
+    m.add_argument("runs", type=Path)
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.command == "plots":
         plots(args.runs, args.out)
     elif args.command == "table":
         print(tables(args.runs))
+    elif args.command == "summary":
+        print(summary(args.runs))
     else:
         gif(args.run, args.out, args.steps, args.every, args.seed)
 

@@ -1,8 +1,20 @@
 #!/usr/bin/env bash
-# Flocking with delayed communication (CoRL'19): train, evaluate, plot.
-# Every training run is `swarmgnn train` (DAgger against the centralized expert, 8 envs x 100 robots,
-# 200-step training episodes); every evaluation is `swarmgnn eval` on full 1000-step episodes.
-# At most two runs at a time (the CPU is shared). Run folders: runs/flocking/NAME-seedS.
+# Flocking with delayed communication (CoRL'19): train, evaluate, plot — docs/results/flocking_delayed.md.
+#
+#   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others eval figures
+#                                                       (none given: all, in that order)
+#
+# The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
+# original regime with its episodes run 8 side by side: configs/flocking_corl19.yaml (400 DAgger
+# episodes of 1000 steps, beta 0.993 per episode with floor 0.5, a 10k-state buffer, 200 Adam updates
+# of batch 20 at lr 5e-5 per episode) with 8 environments per round, 1600 updates per round and beta
+# 0.993^8 = 0.9454 per round: the same states visited (400,000), updates (80,000) and beta per visited
+# episode, updates after every 8 episodes instead of after each. Stage `original` trains K = 3, seed 0
+# at both radii exactly as the original did (one environment), to compare. The other tables use the
+# shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions).
+# Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
+# full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
+# side (one per core). Run folders: runs/flocking/NAME-seedS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SG=".venv/bin/swarmgnn"
@@ -11,16 +23,21 @@ RUNS=runs/flocking
 EVAL=(--no-baselines --set task.max_steps=1000)
 mkdir -p "$RUNS"
 # `swarmgnn eval` runs on torch's default thread count; one thread per process is much faster on
-# this shared 2-core machine (a 200-step evaluation took 6 s with 1 thread, 105 s with 2).
+# this 2-core machine (a 200-step evaluation took 6 s with 1 thread, 105 s with 2).
 export OMP_NUM_THREADS=1
 
-train() {  # NAME SEED CONFIG [overrides...]
+train() {  # NAME SEED CONFIG [overrides...]: new, resumed, or skipped when finished
   local name=$1 seed=$2 config=$3; shift 3
-  [ -f "$RUNS/$name-seed$seed/checkpoints/last.pt" ] && return 0
-  $SG train --config "$config" --out "$RUNS/$name-seed$seed" --no-progress name="$name" seed="$seed" "$@"
+  local run="$RUNS/$name-seed$seed"
+  if [ -f "$run/train_summary.json" ]; then return 0; fi
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    $SG train --resume "$run" --no-progress
+  else
+    $SG train --config "$config" --out "$run" --force --no-progress name="$name" seed="$seed" "$@"
+  fi
 }
 
-evaluate() {  # RUN [experts]: the trained policy (best checkpoint), and the experts at the run's settings, N = 100
+evaluate() {  # RUN [experts]: the trained policy (best checkpoint), and the experts at the run's settings
   local run=$1
   [ -f "$run/eval/trained.json" ] && [ "${2:-}" != experts -o -f "$run/eval/flocking_local.json" ] && return 0
   $SG eval "$run" --policy trained --checkpoint "$run/checkpoints/best.pt" --episodes 8 "${EVAL[@]}" --name trained
@@ -31,62 +48,89 @@ evaluate() {  # RUN [experts]: the trained policy (best checkpoint), and the exp
   fi
 }
 
-# 1. cost vs K = 1..4 at N = 100, r = 1.0, v_max = 3.0, two seeds each (two runs at a time)
-for k in 1 2 3 4; do
-  train "flocking_k$k" 0 "configs/flocking_k$k.yaml" &
-  train "flocking_k$k" 1 "configs/flocking_k$k.yaml"
+SIDE_BY_SIDE=(task.num_envs=8 learner.options.updates_per_round=1600 learner.options.beta_decay=0.9454)
+
+k_sweep() {  # RADIUS: K = 1..4, seeds 0 and 1, the original regime with 8 episodes side by side
+  local r=$1
+  for k in 3 4 1 2; do
+    for seed in 0 1; do
+      train "corl19x8_k${k}_r$r" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range="$r" "${SIDE_BY_SIDE[@]}"
+    done
+  done
+}
+
+original() {  # K = 3, seed 0, r = 1.0 and 0.5, one environment as the original code ran it
+  train corl19_k3_r1.0 0 configs/flocking_corl19.yaml task.options.levels=3 task.comm_range=1.0 &
+  train corl19_k3_r0.5 0 configs/flocking_corl19.yaml task.options.levels=3 task.comm_range=0.5
   wait
-done
+}
 
-# 2. K = 3 retrained at other communication radii and initial-velocity bounds (one seed each)
-train flocking_k3_r0.5 0 configs/flocking_k3.yaml task.comm_range=0.5 &
-train flocking_k3_r2.0 0 configs/flocking_k3.yaml task.comm_range=2.0
-wait
-train flocking_k3_r4.0 0 configs/flocking_k3.yaml task.comm_range=4.0 &
-train flocking_k3_v0.5 0 configs/flocking_k3.yaml task.options.v_max=0.5
-wait
-train flocking_k3_v1.5 0 configs/flocking_k3.yaml task.options.v_max=1.5 &
-train flocking_k3_v4.5 0 configs/flocking_k3.yaml task.options.v_max=4.5
-wait
-
-# 2b. cost vs K where communication is scarce: r = 0.5 (about 2.5 neighbours per robot), two seeds
-# per K (flocking_k3_r0.5-seed0 is the r = 0.5 run of section 2)
-for k in 1 2 3 4; do
-  train "flocking_k${k}_r0.5" 0 "configs/flocking_k$k.yaml" task.comm_range=0.5 &
-  train "flocking_k${k}_r0.5" 1 "configs/flocking_k$k.yaml" task.comm_range=0.5
+others() {  # K = 3 at other radii and velocity bounds, and the paper-era acceleration limit (shorter regime)
+  train flocking_k3_r0.5 0 configs/flocking_k3.yaml task.comm_range=0.5 &
+  train flocking_k3_r2.0 0 configs/flocking_k3.yaml task.comm_range=2.0
   wait
-done
-
-# 3. evaluation on 1000-step episodes, 8 episodes each, the same seeds for every policy; the experts
-# once per setting (the K runs share one: the experts do not read the delayed levels)
-for k in 1 2 3 4; do
-  if [ $k = 3 ]; then evaluate "$RUNS/flocking_k3-seed0" experts & else evaluate "$RUNS/flocking_k$k-seed0" & fi
-  evaluate "$RUNS/flocking_k$k-seed1"
+  train flocking_k3_r4.0 0 configs/flocking_k3.yaml task.comm_range=4.0 &
+  train flocking_k3_v0.5 0 configs/flocking_k3.yaml task.options.v_max=0.5
   wait
-done
-for pair in "r0.5 r2.0" "r4.0 v0.5" "v1.5 v4.5"; do
-  set -- $pair
-  evaluate "$RUNS/flocking_k3_$1-seed0" experts &
-  evaluate "$RUNS/flocking_k3_$2-seed0" experts
+  train flocking_k3_v1.5 0 configs/flocking_k3.yaml task.options.v_max=1.5 &
+  train flocking_k3_v4.5 0 configs/flocking_k3.yaml task.options.v_max=4.5
   wait
-done
-
-for k in 1 2 3 4; do
-  evaluate "$RUNS/flocking_k${k}_r0.5-seed0" &
-  evaluate "$RUNS/flocking_k${k}_r0.5-seed1"
+  train flocking_k3 0 configs/flocking_k3.yaml &
+  train flocking_k3_a100 0 configs/flocking_k3.yaml task.options.accel_scale=100
   wait
+}
+
+evaluations() {
+  for r in 1.0 0.5; do
+    for k in 1 2 3 4; do
+      if [ $k = 3 ]; then evaluate "$RUNS/corl19x8_k${k}_r$r-seed0" experts & else evaluate "$RUNS/corl19x8_k${k}_r$r-seed0" & fi
+      evaluate "$RUNS/corl19x8_k${k}_r$r-seed1"
+      wait
+    done
+  done
+  evaluate "$RUNS/corl19_k3_r1.0-seed0" &
+  evaluate "$RUNS/corl19_k3_r0.5-seed0"
+  wait
+  for pair in "r0.5 r2.0" "r4.0 v0.5" "v1.5 v4.5"; do
+    set -- $pair
+    evaluate "$RUNS/flocking_k3_$1-seed0" experts &
+    evaluate "$RUNS/flocking_k3_$2-seed0" experts
+    wait
+  done
+  evaluate "$RUNS/flocking_k3-seed0" experts &
+  evaluate "$RUNS/flocking_k3_a100-seed0" experts
+  wait
+  # zero-shot across team sizes: the N = 100, K = 3, r = 1.0 policy (seed 0) at 50-1000 robots, under
+  # both reset scalings (fixed density; gym-flock's N^(1/4) disc)
+  local k3="$RUNS/corl19x8_k3_r1.0-seed0"
+  for scaling in density reference; do
+    local sizes=(--agents 50,150,500,1000 --episodes 4 "${EVAL[@]}" --set task.options.reset_scaling=$scaling)
+    [ -f "$k3/eval/flocking_local_sizes_$scaling.json" ] && continue
+    $SG eval "$k3" --policy trained --checkpoint "$k3/checkpoints/best.pt" "${sizes[@]}" --name "trained_sizes_$scaling" &
+    $SG eval "$k3" --policy flocking_central "${sizes[@]}" --name "flocking_central_sizes_$scaling"
+    wait
+    $SG eval "$k3" --policy flocking_local "${sizes[@]}" --name "flocking_local_sizes_$scaling"
+  done
+}
+
+figures() {
+  local k3="$RUNS/corl19x8_k3_r1.0-seed0"
+  $PY scripts/flocking_figures.py plots "$RUNS" docs/results
+  $PY scripts/flocking_figures.py gif "$k3" docs/results/flocking_learned_vs_local.gif --steps 400 --every 8
+  $PY scripts/flocking_figures.py table "$RUNS" > docs/results/flocking_delayed_tables.md
+}
+
+stages=("$@")
+[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others eval figures)
+for stage in "${stages[@]}"; do
+  case $stage in
+    k-sweep-a) k_sweep 1.0 ;;
+    k-sweep-b) k_sweep 0.5 ;;
+    original) original ;;
+    others) others ;;
+    eval) evaluations ;;
+    figures) figures ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others eval figures" >&2; exit 2 ;;
+  esac
 done
-
-# 4. zero-shot across team sizes: the N = 100 K = 3 policy (seed 0) at 50, 150, 500, 1000 robots
-K3="$RUNS/flocking_k3-seed0"
-$SG eval "$K3" --policy trained --checkpoint "$K3/checkpoints/best.pt" --agents 50,150,500,1000 --episodes 4 \
-  "${EVAL[@]}" --name trained_sizes &
-$SG eval "$K3" --policy flocking_central --agents 50,150,500,1000 --episodes 4 "${EVAL[@]}" --name flocking_central_sizes
-wait
-$SG eval "$K3" --policy flocking_local --agents 50,150,500,1000 --episodes 4 "${EVAL[@]}" --name flocking_local_sizes
-
-# 5. figures, GIF (learned K = 3 vs the local controller, same start) and the speed benchmark
-$PY scripts/flocking_figures.py plots "$RUNS" docs/results
-$PY scripts/flocking_figures.py gif "$K3" docs/results/flocking_learned_vs_local.gif --steps 400 --every 8
-$SG bench flocking --seconds 3 --out docs/results/bench_flocking.json
-$PY scripts/flocking_figures.py table "$RUNS" > docs/results/flocking_delayed_tables.md
