@@ -3,7 +3,10 @@ aggregation against the dense operator products of the original code, in one pro
 
 1. Robot-steps per second of env + policy (the `delayed_filter` actor, K = 3, graph built
    every step, deterministic action) at B x N = 64 x 100 and 1 x 10,000, and of the env
-   alone (zero actions) for comparison.
+   alone (zero actions) for comparison. Episodes last 1000 steps, as in training and
+   evaluation, and restart with a reset inside the timed steps: with zero actions a team keeps
+   its start velocities and spreads out, and its radius graph (a cell list over the team's
+   extent) gets dearer the longer an episode runs.
 2. Robot-steps per second of env + the centralized expert (`flocking_central`, what DAgger
    computes every step) at each (B, N) of `expert_sizes`, and the expert's share of that time
    (its `act` alone, timed on the same states). gym-flock's own figure comes from
@@ -36,12 +39,19 @@ from swarmgnn.models.actor_critic import build_actor_critic
 
 LEVELS = 3
 FEATURES = 6
+EPISODE_STEPS = 1000
 FULL = settings.FULL["flocking"]
+
+
+def _flocking_env(num_envs: int, n_agents: int) -> Any:
+    return make_task(
+        "point_flocking", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=EPISODE_STEPS, levels=LEVELS
+    )
 
 
 def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any]:
     """Robot-steps/s of the env with the `delayed_filter` policy, and of the env alone."""
-    env = make_task("point_flocking", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=10**9, levels=LEVELS)
+    env = _flocking_env(num_envs, n_agents)
     b = env.graph_builder
     policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, {"actor": {"backbone": "delayed_filter"}})
     state = {"obs": env.reset(seed=0)}
@@ -71,7 +81,7 @@ def rollout_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any
 def expert_speed(num_envs: int, n_agents: int, seconds: float) -> dict[str, Any]:
     """Robot-steps/s of the env stepped with `flocking_central`'s actions, and the share of that
     time the expert's `act` takes."""
-    env = make_task("point_flocking", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=10**9, levels=LEVELS)
+    env = _flocking_env(num_envs, n_agents)
     expert = EXPERTS.get("flocking_central")(env.action_space, 0)
     env.reset(seed=0)
 
