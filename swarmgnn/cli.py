@@ -1,4 +1,4 @@
-"""The `swarmgnn` command: train, eval, plot, render, bench, list."""
+"""The `swarmgnn` command: train, eval, plot, render, report, bench, list."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from rich.table import Table
 from swarmgnn.bench.cli import bench_app
 from swarmgnn.core.errors import ConfigError, RunError, SwarmgnnError
 from swarmgnn.core.parsing import int_list
+from swarmgnn.report.command import report
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True)
 console = Console(width=None if sys.stdout.isatty() else 160)
@@ -338,6 +339,7 @@ def _is_dataset(path: Path) -> bool:
 
 
 app.add_typer(bench_app, name="bench")
+app.command("report")(report)
 
 
 @app.command("list")

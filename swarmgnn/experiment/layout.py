@@ -7,6 +7,9 @@ RUN/checkpoints/best.pt    the checkpoint of the best validation return so far
 RUN/eval/                  evaluation summaries (JSON)
 RUN/train_summary.json     transitions, episodes and wall time of the finished training
 RUN/plots/                 training curves (`swarmgnn plot` without --out), and videos put there
+RUN/report.html            `swarmgnn report RUN`: one self-contained page (images embedded)
+RUN/report.md              the same report in Markdown
+RUN/report_files/          the images report.md shows (training curves PNG, the episode GIF)
 
 Nothing else belongs in a run folder: `train` writes only into a new or empty folder or one
 that holds nothing but these (`foreign_entries`), and replaces an existing run only when asked.
@@ -33,6 +36,9 @@ BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
 EVAL = Path("eval")
 TRAIN_SUMMARY = Path("train_summary.json")
 PLOTS = Path("plots")
+REPORT = Path("report.html")
+REPORT_MARKDOWN = Path("report.md")
+REPORT_FILES = Path("report_files")
 
 # plots/ holds what `plot` and `render` write: matplotlib's formats and the videos.
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".pgf", ".jpg", ".jpeg", ".tif", ".tiff")
@@ -47,6 +53,9 @@ ENTRIES: dict[Path, Callable[[str], bool] | None] = {
     EVAL: lambda name: name.endswith(".json"),
     TRAIN_SUMMARY: None,
     PLOTS: lambda name: name.lower().endswith(_FIGURE_SUFFIXES),
+    REPORT: None,
+    REPORT_MARKDOWN: None,
+    REPORT_FILES: lambda name: name.endswith((".png", ".gif")),
 }
 
 
@@ -83,6 +92,14 @@ class RunLayout:
     @property
     def train_summary(self) -> Path:
         return self.root / TRAIN_SUMMARY
+
+    @property
+    def plots(self) -> Path:
+        return self.root / PLOTS
+
+    @property
+    def report(self) -> Path:
+        return self.root / REPORT
 
     def entries(self) -> list[Path]:
         """The swarmgnn entries (files and folders of `ENTRIES`) that exist in the folder."""

@@ -162,13 +162,19 @@ def encode(frames: list[np.ndarray], suffix: str, fps: int) -> bytes:
 
 
 @torch.no_grad()
-def render_episode(
-    config: ExperimentConfig, run_dir: Path, out: Path, policy_name: str, n_agents: int, seed: int, fps: int
-) -> Path:
-    """Render one episode (`n_agents` robots, episode seed `seed`) of `policy_name` (the run's trained
-    policy or a registered expert) into the GIF or MP4 `out`: one frame per step, until the
-    episode ends or `task.max_steps`. Returns `out`."""
-    check_video_output(out, fps)
+def episode_video(
+    config: ExperimentConfig,
+    run_dir: Path,
+    policy_name: str,
+    n_agents: int,
+    seed: int,
+    fps: int,
+    suffix: str = ".gif",
+    max_frames: int | None = None,
+) -> bytes:
+    """One episode (`n_agents` robots, episode seed `seed`) of `policy_name` (the run's trained policy
+    or a registered expert) as a GIF or MP4 file's bytes (`suffix`): one frame per step, until the
+    episode ends, `task.max_steps` or `max_frames`."""
     torch.set_num_threads(config.threads)
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
@@ -177,7 +183,7 @@ def render_episode(
         policy = expert_policy(policy_name, seed, field="--policy")
     obs = env.reset(seed=seed)
     scenes = []
-    for _ in range(env.max_steps):
+    for _ in range(min(env.max_steps, max_frames or env.max_steps)):
         scenes.append(scene_of(env, obs))
         result = env.step(policy(obs, env))
         obs = result.obs
@@ -190,6 +196,14 @@ def render_episode(
     arrow_scale = 0.15 * half / top_speed if top_speed > 0 else 0.0  # the fastest robot's arrow: 15% of the view
     robot_radius = float(radius) if radius is not None else None
     frames = [draw(scene, step, half, robot_radius, arrow_scale) for step, scene in enumerate(scenes)]
-    data = encode(frames, out.suffix, fps)
+    return encode(frames, suffix, fps)
+
+
+def render_episode(
+    config: ExperimentConfig, run_dir: Path, out: Path, policy_name: str, n_agents: int, seed: int, fps: int
+) -> Path:
+    """Render one episode of `policy_name` into the GIF or MP4 `out` (`episode_video`). Returns `out`."""
+    check_video_output(out, fps)
+    data = episode_video(config, run_dir, policy_name, n_agents, seed, fps, out.suffix)
     write_output(out, "--out", lambda f: f.write(data))
     return out
