@@ -1,4 +1,4 @@
-"""The `swarmgnn` command: train, eval, plot, render, report, bench, list."""
+"""The `swarmgnn` command: train, eval, plot, render, report, bench, sweep, list."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from swarmgnn.bench.cli import bench_app
 from swarmgnn.core.errors import ConfigError, RunError, SwarmgnnError
 from swarmgnn.core.parsing import int_list
 from swarmgnn.report.command import report
+from swarmgnn.sweep.command import sweep
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True)
 console = Console(width=None if sys.stdout.isatty() else 160)
@@ -339,6 +340,7 @@ def _is_dataset(path: Path) -> bool:
 
 
 app.add_typer(bench_app, name="bench")
+app.command()(sweep)
 app.command("report")(report)
 
 

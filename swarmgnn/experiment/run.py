@@ -10,6 +10,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -203,10 +204,17 @@ class Run:
     row_clock: float  # perf_counter() and transitions when the current row started
     row_transitions: int
 
-    def __init__(self, config: ExperimentConfig, run_dir: Path, show_progress: bool = True) -> None:
+    def __init__(
+        self,
+        config: ExperimentConfig,
+        run_dir: Path,
+        show_progress: bool = True,
+        on_row: Callable[[dict[str, float]], None] | None = None,
+    ) -> None:
         self.config = config
         self.layout = RunLayout(run_dir)
         self.show_progress = show_progress
+        self.on_row = on_row  # called with each metrics row once it is written (a sweep reports it to Ray Tune)
         self.resumed = False
         self.episodes = 0  # finished training episodes, over all sessions of the run
         self.best_validation = float("-inf")  # the best validation return so far (kept in best.pt)
@@ -372,6 +380,8 @@ class Run:
             **{f"validation/{m}": validation.metrics.get(m, NAN) for m in self.row.metric_names},
         }
         self.logger.log(row)
+        if self.on_row is not None:
+            self.on_row(row)
         self.row.clear()
         self.validation = None
         self.last_row, self.row_clock, self.row_transitions = transitions, now, transitions

@@ -10,6 +10,7 @@ else is refused. Every check comes before anything is written.
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -101,9 +102,11 @@ def train(
     run_dir: Path,
     resume: bool = False,
     show_progress: bool = True,
+    on_row: Callable[[dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
     """Train `config` into `run_dir`; with `resume`, continue from its last checkpoint. Returns the
-    train summary (transitions, episodes, wall time).
+    train summary (transitions, episodes, wall time). `on_row` is called with each metrics row as it
+    is written.
 
     A new run that fails before its first checkpoint leaves no trace: what it wrote is removed
     (the folder too, where it made it). A resumed run's folder is never cleaned up.
@@ -111,7 +114,7 @@ def train(
     made = [p for p in (run_dir, *run_dir.parents) if not p.exists()]  # the folders training will make
     was_empty = bool(made) or not any(run_dir.iterdir())
     try:
-        return Run(config, run_dir, show_progress=show_progress).train(resume=resume)
+        return Run(config, run_dir, show_progress=show_progress, on_row=on_row).train(resume=resume)
     except BaseException:
         if not resume and was_empty and not RunLayout(run_dir).last_checkpoint.exists():
             replace_run(run_dir, RunLayout(run_dir).entries())

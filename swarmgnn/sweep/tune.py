@@ -1,0 +1,144 @@
+"""The Ray Tune glue: the trials to run as one `tune.Tuner` of a function trainable.
+
+Ray only schedules: each Tune trial trains one sweep trial in-process into its run folder
+(`trial.run_trial`) and reports every metrics row to Tune as training writes it, so a scheduler
+(ASHA) can stop it early. Tune's own files go to the sweep folder's `ray/`, never into a run
+folder. A trial whose training raises reports its one-line error and ends normally (a bad value
+fails again on every try); Ray retries only trials whose worker died (`retries`), and the retry
+resumes the run from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from swarmgnn.sweep.spec import Trial
+from swarmgnn.sweep.trial import one_line, run_trial
+
+ERROR_KEY = "sweep_error"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What became of one trial Ray ran: `failed` with its error, or the run folder decides."""
+
+    failed: bool
+    error: str | None = None
+
+
+def tune_key(column: str) -> str:
+    """A metrics.csv column as a key of Tune's results (Tune reads `/` as nesting)."""
+    return column.replace("/", ":")
+
+
+def run_on_ray(
+    trials: list[Trial],
+    ray_dir: Path,
+    errors_dir: Path,
+    metric: str,
+    mode: str,
+    workers: int | None,
+    address: str | None,
+    scheduler: str,
+    retries: int,
+) -> dict[str, Outcome]:
+    """Run `trials` on Ray Tune (a local Ray, or the cluster at `address`), at most `workers` at once;
+    returns the outcome of each by trial name. Uses the Ray session already started, if one is."""
+    # Tune's newer console output ignores verbose=0; the table at the end is the sweep's report.
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    import ray
+    from ray import tune
+
+    threads = max(t.config.threads for t in trials)
+    started_here = not ray.is_initialized()
+    if started_here:
+        local_cpus = workers * threads if address is None and workers is not None else None
+        ray.init(address=address, num_cpus=local_cpus, include_dashboard=False, log_to_driver=False)
+    try:
+        payload = {t.name: {"config": t.config.to_dict(), "run_dir": str(t.run_dir.absolute())} for t in trials}
+        trainable = tune.with_parameters(
+            _trainable, trials=payload, metric=metric, errors_dir=str(errors_dir.absolute())
+        )
+        tuner = tune.Tuner(
+            tune.with_resources(trainable, {"cpu": threads}),
+            param_space={"trial": tune.grid_search([t.name for t in trials])},
+            tune_config=tune.TuneConfig(
+                max_concurrent_trials=workers,
+                reuse_actors=True,  # a trial's worker keeps torch and swarmgnn imported for the next
+                scheduler=_scheduler(scheduler, trials, metric, mode),
+                trial_dirname_creator=lambda tune_trial: tune_trial.config["trial"],
+            ),
+            run_config=tune.RunConfig(
+                name=time.strftime("%Y%m%d-%H%M%S"),
+                storage_path=str(ray_dir.absolute()),
+                failure_config=tune.FailureConfig(max_failures=retries),
+                verbose=0,
+            ),
+        )
+        results = tuner.fit()
+    finally:
+        if started_here:
+            ray.shutdown()
+    outcomes = {}
+    for result in results:
+        name = result.config["trial"]
+        if result.error is not None:
+            lines = [line for line in str(result.error).splitlines() if line.strip()]
+            outcomes[name] = Outcome(True, lines[-1].strip() if lines else type(result.error).__name__)
+        elif result.metrics and result.metrics.get(ERROR_KEY):
+            outcomes[name] = Outcome(True, str(result.metrics[ERROR_KEY]))
+        else:
+            outcomes[name] = Outcome(False)
+    return outcomes
+
+
+def _scheduler(name: str, trials: list[Trial], metric: str, mode: str) -> Any:
+    """Tune's default (FIFO) or ASHA on the metric over transitions: a rung at a quarter of the
+    longest trial, then each reduction by half (sweeps here are tens of trials, not thousands)."""
+    if name == "fifo":
+        return None
+    from ray.tune.schedulers import ASHAScheduler
+
+    longest = max(t.config.train.total_transitions for t in trials)
+    return ASHAScheduler(
+        time_attr="transitions",
+        metric=tune_key(metric),
+        mode=mode,
+        max_t=longest,
+        grace_period=max(1, longest // 4),
+        reduction_factor=2,
+    )
+
+
+def _trainable(params: dict[str, Any], trials: dict[str, dict[str, Any]], metric: str, errors_dir: str) -> None:
+    """One Tune trial: train the sweep trial `params["trial"]` into its run folder, reporting each
+    metrics row (with the metric's latest logged value carried over rows that have none)."""
+    from ray import tune
+
+    from swarmgnn.experiment.config import config_from_dict
+
+    name = params["trial"]
+    trial = trials[name]
+    latest = {"value": math.nan, "transitions": 0}
+    error_file = Path(errors_dir) / f"{name}.txt"
+    error_file.unlink(missing_ok=True)
+
+    def report(row: dict[str, float]) -> None:
+        if not math.isnan(row[metric]):
+            latest["value"] = row[metric]
+        latest["transitions"] = int(row["transitions"])
+        values = {tune_key(k): v for k, v in row.items() if k != metric}
+        tune.report({**values, "transitions": int(row["transitions"]), tune_key(metric): latest["value"]})
+
+    try:
+        run_trial(config_from_dict(trial["config"]), Path(trial["run_dir"]), metric, report)
+    except Exception as err:  # recorded as the trial's failure; the other trials go on
+        error_file.parent.mkdir(parents=True, exist_ok=True)
+        error_file.write_text(traceback.format_exc())
+        tune.report({"transitions": latest["transitions"], tune_key(metric): math.nan, ERROR_KEY: one_line(err)})
