@@ -216,6 +216,8 @@ def test_report_of_two_runs_and_of_a_sweep(runs, tmp_path):
     (sweep / "sweep.yaml").write_text("name: tiny\n")
     result = invoke("report", sweep, "-o", tmp_path / "sweep.html")
     assert result.exit_code == 0, result.output
+    sweep_page = (tmp_path / "sweep.html").read_text()
+    assert "<h1>swarmgnn report: sweep (2 runs)</h1>" in sweep_page
     assert [row[0] for row in parse_page(tmp_path / "sweep.html").tables[0][1:]] == ["first", "second"]
     one_line_error(invoke("report", sweep), "--out", "several runs")
 
@@ -257,3 +259,11 @@ def test_the_run_layout_knows_the_report_files(tmp_path):
     assert set(layout.entries()) == {tmp_path / REPORT, tmp_path / REPORT_MARKDOWN, tmp_path / REPORT_FILES}
     (tmp_path / REPORT_FILES / "notes.txt").write_text("mine")
     assert layout.foreign_entries() == [tmp_path / REPORT_FILES / "notes.txt"]
+
+
+def test_a_broken_eval_file_or_checkpoint_is_one_line(runs, tmp_path):
+    run = copy_run(runs[1], tmp_path)
+    one_line_error(invoke("report", run, "--checkpoint", tmp_path / "none.pt"), "--checkpoint", "none.pt")
+    (run / "eval" / "broken.json").write_text('{"sizes": {"2": {"trained": {}}}}')
+    one_line_error(invoke("report", run), "broken.json", "not a swarmgnn eval summary")
+    assert not (run / REPORT).exists()

@@ -171,14 +171,15 @@ def episode_video(
     fps: int,
     suffix: str = ".gif",
     max_frames: int | None = None,
+    checkpoint: Path | None = None,
 ) -> bytes:
-    """One episode (`n_agents` robots, episode seed `seed`) of `policy_name` (the run's trained policy
-    or a registered expert) as a GIF or MP4 file's bytes (`suffix`): one frame per step, until the
-    episode ends, `task.max_steps` or `max_frames`."""
+    """One episode (`n_agents` robots, episode seed `seed`) of `policy_name` (the run's trained policy,
+    from `checkpoint` or its last.pt, or a registered expert) as a GIF or MP4 file's bytes (`suffix`):
+    one frame per step, until the episode ends, `task.max_steps` or `max_frames`."""
     torch.set_num_threads(config.threads)
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
-        policy = greedy_policy(load_trained_net(config, run_dir, env))
+        policy = greedy_policy(load_trained_net(config, run_dir, env, checkpoint))
     else:
         policy = expert_policy(policy_name, seed, field="--policy")
     obs = env.reset(seed=seed)

@@ -54,9 +54,16 @@ def check_report_output(out: Path) -> ReportPaths:
     return paths
 
 
-def make_report(runs: list[Path], out: Path | None, gif: bool = True, gif_steps: int = GIF_STEPS) -> ReportPaths:
+def make_report(
+    runs: list[Path],
+    out: Path | None,
+    gif: bool = True,
+    gif_steps: int = GIF_STEPS,
+    checkpoint: Path | None = None,
+) -> ReportPaths:
     """Write the report of `runs` (run folders or sweep folders) to `out` (default RUN/report.html
-    for one run) and report.md with its images beside it. Returns the paths written."""
+    for one run) and report.md with its images beside it; a rendered GIF acts with `checkpoint`
+    (default RUN/checkpoints/last.pt). Returns the paths written."""
     from swarmgnn.report.collect import collect_run, find_runs, run_labels
     from swarmgnn.report.page import IMAGE_NAMES, build_page
     from swarmgnn.report.render import render_html, render_markdown
@@ -68,12 +75,17 @@ def make_report(runs: list[Path], out: Path | None, gif: bool = True, gif_steps:
     if not runs:
         raise ConfigError("runs", "name at least one run folder or sweep folder")
     folders = find_runs(runs)
+    if checkpoint is not None and len(folders) > 1:
+        raise ConfigError("--checkpoint", "picks the policy of one run's GIF; a report of several runs has none")
+    if checkpoint is not None and not checkpoint.is_file():
+        raise ConfigError("--checkpoint", f"no such checkpoint file {str(checkpoint)!r}")
     if out is None:
         if len(runs) > 1 or len(folders) > 1 or not RunLayout(runs[0]).config.is_file():
             raise ConfigError("--out", "a report of several runs or a sweep needs --out PATH.html")
         paths = check_report_output(RunLayout(folders[0]).report)
     collected = [collect_run(folder, label) for folder, label in zip(folders, run_labels(folders), strict=True)]
-    page = build_page(collected, paths.files.name, gif, gif_steps)
+    subject = runs[0].absolute().name if len(runs) == 1 else None
+    page = build_page(collected, subject, paths.files.name, gif, gif_steps, checkpoint)
     html, markdown = render_html(page), render_markdown(page)
     for image in page.images:
         write_output(paths.files / image.name, "--out", lambda f, data=image.data: f.write(data))
@@ -96,10 +108,13 @@ def report(
         bool, typer.Option(help="one run: render an episode GIF when RUN/plots/ has none (a few seconds)")
     ] = True,
     gif_steps: Annotated[int, typer.Option(help="steps of the rendered episode")] = GIF_STEPS,
+    checkpoint: Annotated[
+        Path | None, typer.Option(help="the rendered GIF's policy (default RUN/checkpoints/last.pt)")
+    ] = None,
 ) -> None:
     """A report page (HTML, self-contained) and its Markdown: config, eval tables, curves, an episode."""
     try:
-        paths = make_report(runs, out, gif, gif_steps)
+        paths = make_report(runs, out, gif, gif_steps, checkpoint)
     except SwarmgnnError as err:
         _fail(str(err))
     except OSError as err:

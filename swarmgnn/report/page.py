@@ -8,6 +8,7 @@ import importlib.metadata
 import math
 from dataclasses import dataclass, field
 from datetime import datetime
+from pathlib import Path
 
 from swarmgnn.report.collect import EvalResult, RunData
 from swarmgnn.report.episode import Episode, episode_gif
@@ -119,20 +120,23 @@ def run_section(run: RunData, curves: bytes | None = None, episode: Episode | No
     return section
 
 
-def build_page(runs: list[RunData], files_dir: str, gif: bool, gif_steps: int) -> Page:
+def build_page(
+    runs: list[RunData], subject: str | None, files_dir: str, gif: bool, gif_steps: int, checkpoint: Path | None = None
+) -> Page:
     """The page of one run (its curves and an episode GIF: the run's own, or with `gif` one of
-    `gif_steps` steps rendered) or of several (comparison, overlaid curves; no GIFs)."""
+    `gif_steps` steps of `checkpoint`'s policy rendered) or of several (comparison, overlaid curves; no
+    GIFs), titled by `subject` (the folder named: a run's or a sweep's) where there is one."""
     version = importlib.metadata.version("swarmgnn")
     generated = f"{datetime.now().astimezone():%Y-%m-%d %H:%M %Z} by swarmgnn {version}"
     if len(runs) == 1:
         run = runs[0]
-        section = run_section(run, curves_png(runs), episode_gif(run, gif, gif_steps))
+        section = run_section(run, curves_png(runs), episode_gif(run, gif, gif_steps, checkpoint))
         images = [image for image in (section.curves, section.episode) if image is not None]
-        title = f"swarmgnn report: {run.label}"
+        title = f"swarmgnn report: {subject or run.label}"
         return Page(title, generated, [section], files_dir=files_dir, images=images)
     curves = curves_png(runs)
     overlay = Image(CURVES, "image/png", curves, "training curves of the runs") if curves else None
-    title = f"swarmgnn report: {len(runs)} runs"
+    title = f"swarmgnn report: {subject} ({len(runs)} runs)" if subject else f"swarmgnn report: {len(runs)} runs"
     page = Page(title, generated, [run_section(run) for run in runs], comparison_table(runs), overlay, files_dir)
     page.images = [overlay] if overlay else []
     return page
