@@ -102,7 +102,9 @@ def report(
     runs: Annotated[list[Path], typer.Argument(help="run folders, or a sweep folder (its trials/ are the runs)")],
     out: Annotated[
         Path | None,
-        typer.Option("--out", "-o", help="HTML file (default RUN/report.html for one run); report.md beside it"),
+        typer.Option(
+            "--out", "-o", help="HTML file (default RUN/report.html for one run); NAME.md and NAME_files/ beside it"
+        ),
     ] = None,
     gif: Annotated[
         bool, typer.Option(help="one run: render an episode GIF when RUN/plots/ has none (a few seconds)")

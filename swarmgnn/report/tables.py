@@ -23,6 +23,7 @@ class Table:
     rows: list[list[str]]
     label_columns: int = 1
     emphasis: list[bool] = field(default_factory=list)  # rows to show in bold (the trained policy)
+    group_starts: list[bool] = field(default_factory=list)  # rows that begin a group (a team size)
     caption: str = ""
 
 
@@ -58,14 +59,15 @@ def eval_table(result: EvalResult) -> Table:
     """Every policy at every team size: team return, normalized return, the task's metrics."""
     metrics = result.metric_names()
     columns = ["robots", "policy", "team return", "normalized", *[m.removeprefix("metric/") for m in metrics]]
-    rows, emphasis = [], []
+    rows, emphasis, group_starts = [], [], []
     for size, per_policy in result.sizes.items():
-        for policy, stats in per_policy.items():
+        for index, (policy, stats) in enumerate(per_policy.items()):
             cells = [size, policy, mean_ci(stats["team_return"]), ratio(stats.get("normalized_return"))]
             cells += [mean_ci(stats[m]) if m in stats else "-" for m in metrics]
             rows.append(cells)
             emphasis.append(policy == TRAINED)
-    return Table(columns, rows, label_columns=2, emphasis=emphasis)
+            group_starts.append(index == 0 and bool(rows[:-1]))
+    return Table(columns, rows, label_columns=2, emphasis=emphasis, group_starts=group_starts)
 
 
 def size_tables(result: EvalResult) -> list[Table]:
