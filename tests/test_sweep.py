@@ -201,3 +201,29 @@ def test_sampled_values_are_the_same_in_every_invocation():
     assert configs == expand(spec)
     assert len(configs) == 6 and {c["learner.options.lr"] for c in configs} == {1e-3, 3e-4}
     assert all(0.9 <= c["learner.options.gamma"] <= 0.99 for c in configs)
+
+
+@pytest.mark.slow
+def test_asha_stops_poor_trials_early_and_leaves_them_resumable(local_ray, tmp_path):
+    base = copy.deepcopy(TINY)
+    base["train"] = {"total_transitions": 640, "log_every": 40, "checkpoint_every": 160}
+    sweep = {
+        "base": base,
+        "sample": {"learner.options.lr": {"loguniform": [1e-4, 1e-2]}},
+        "samples": 4,
+        "seeds": [0],
+        "metric": "episode_return",
+    }
+    path = tmp_path / "asha.yaml"
+    path.write_text(yaml.safe_dump(sweep, sort_keys=False))
+    out = tmp_path / "out"
+    result = invoke("sweep", path, "--out", out, "--workers", 2, "--scheduler", "asha")
+    assert result.exit_code == 0, result.output
+    trials = _summary(out)["trials"]
+    # Which trials ASHA stops depends on the order their rows arrive; what each outcome leaves does not.
+    stopped = [t for t in trials if t["status"] == "stopped"]
+    assert any(t["status"] == "finished" for t in trials)
+    assert all(t["status"] in ("finished", "stopped") for t in trials)
+    assert all(t["transitions"] < 640 for t in stopped)
+    listed = invoke("sweep", path, "--out", out, "--dry-run")
+    assert listed.output.count("resumable") == len(stopped), listed.output

@@ -113,6 +113,7 @@ def _scheduler(name: str, trials: list[Trial], metric: str, mode: str) -> Any:
         max_t=longest,
         grace_period=max(1, longest // 4),
         reduction_factor=2,
+        stop_last_trials=False,  # a trial at max_t ends by itself, after its final checkpoint and summary
     )
 
 
