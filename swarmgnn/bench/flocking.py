@@ -224,6 +224,12 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
         )
     lines += [
         "",
+        "Episodes of 1000 steps, reset inside the timing. The env alone steps zero actions: its team keeps",
+        "its start velocities and spreads out over an episode, so its radius graph (a cell list over the",
+        "team's extent) costs more than a flock's; the expert's rows below keep the team together.",
+    ]
+    lines += [
+        "",
         "## Env + centralized expert (`flocking_central`, as DAgger runs it every step)",
         "",
         "| B x N | robot-steps/s, env + expert | expert ms per call | expert's share of the step |",
