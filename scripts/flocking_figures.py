@@ -208,6 +208,23 @@ def summary(runs: Path) -> str:
                 f"| {_connected(one, 'trained'):.2f}, {_connected(eight, 'trained'):.2f} |"
             )
     lines.append("")
+    lines += [
+        "### The shorter regime's learner on 1000-step episodes, 20 rounds (seed 0)",
+        "",
+        "| r | K | cost | / centralized | / K=1 | connected |",
+        "|---|---|---|---|---|---|",
+    ]
+    for radius in SWEEPS:
+        paths = {k: runs / f"longer_k{k}_r{radius}-seed0/eval/trained.json" for k in (1, 3, 4)}
+        found = {k: _eval(p) for k, p in paths.items() if p.exists()}
+        central = k_sweep(runs, radius)["flocking_central"]
+        for k, results in found.items():
+            cost, ci = _cost(results, "trained")
+            ratio = f"{cost / central[0][0]:.2f}x" if central else ""
+            k1 = f"{cost / _cost(found[1], 'trained')[0]:.2f}" if 1 in found else ""
+            connected = _connected(results, "trained")
+            lines.append(f"| {radius} | {k} | {_num(cost)} ± {_num(ci)} | {ratio} | {k1} | {connected:.2f} |")
+    lines.append("")
     rows = settings_rows(runs)
     if rows:
         lines += [

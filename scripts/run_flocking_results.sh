@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Flocking with delayed communication (CoRL'19): train, evaluate, plot — docs/results/flocking_delayed.md.
 #
-#   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others eval figures
+#   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others longer-a
+#                                                       longer-b eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -11,7 +12,8 @@
 # 0.993^8 = 0.9454 per round: the same states visited (400,000), updates (80,000) and beta per visited
 # episode, updates after every 8 episodes instead of after each. Stage `original` trains K = 3, seed 0
 # at both radii exactly as the original did (one environment), to compare. The other tables use the
-# shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions).
+# shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions);
+# stages longer-a/b run that learner on 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0).
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -67,18 +69,20 @@ original() {  # K = 3, seed 0, r = 1.0 and 0.5, one environment as the original 
 }
 
 others() {  # K = 3 at other radii and velocity bounds, and the paper-era acceleration limit (shorter regime)
-  train flocking_k3_r0.5 0 configs/flocking_k3.yaml task.comm_range=0.5 &
-  train flocking_k3_r2.0 0 configs/flocking_k3.yaml task.comm_range=2.0
-  wait
-  train flocking_k3_r4.0 0 configs/flocking_k3.yaml task.comm_range=4.0 &
-  train flocking_k3_v0.5 0 configs/flocking_k3.yaml task.options.v_max=0.5
-  wait
-  train flocking_k3_v1.5 0 configs/flocking_k3.yaml task.options.v_max=1.5 &
-  train flocking_k3_v4.5 0 configs/flocking_k3.yaml task.options.v_max=4.5
-  wait
-  train flocking_k3 0 configs/flocking_k3.yaml &
+  train flocking_k3 0 configs/flocking_k3.yaml
+  for r in 0.5 2.0 4.0; do train "flocking_k3_r$r" 0 configs/flocking_k3.yaml task.comm_range="$r"; done
+  for v in 0.5 1.5 4.5; do train "flocking_k3_v$v" 0 configs/flocking_k3.yaml task.options.v_max="$v"; done
   train flocking_k3_a100 0 configs/flocking_k3.yaml task.options.accel_scale=100
-  wait
+}
+
+LONGER=(task.max_steps=1000 train.total_transitions=160000 train.validate_every=16000
+  learner.options.buffer_size=20000 learner.options.updates_per_round=500)
+
+longer() {  # RADIUS: the shorter regime's learner on 1000-step episodes, 20 rounds; K = 1, 3, 4, seed 0
+  local r=$1
+  for k in 3 4 1; do
+    train "longer_k${k}_r$r" 0 configs/flocking_k3.yaml task.options.levels="$k" task.comm_range="$r" "${LONGER[@]}"
+  done
 }
 
 evaluations() {
@@ -97,6 +101,12 @@ evaluations() {
     evaluate "$RUNS/flocking_k3_$1-seed0" experts &
     evaluate "$RUNS/flocking_k3_$2-seed0" experts
     wait
+  done
+  for r in 1.0 0.5; do
+    evaluate "$RUNS/longer_k3_r$r-seed0" &
+    evaluate "$RUNS/longer_k4_r$r-seed0"
+    wait
+    evaluate "$RUNS/longer_k1_r$r-seed0"
   done
   evaluate "$RUNS/flocking_k3-seed0" experts &
   evaluate "$RUNS/flocking_k3_a100-seed0" experts
@@ -122,15 +132,17 @@ figures() {
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others eval figures)
+[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others longer-a longer-b eval figures)
 for stage in "${stages[@]}"; do
   case $stage in
     k-sweep-a) k_sweep 1.0 ;;
     k-sweep-b) k_sweep 0.5 ;;
     original) original ;;
+    longer-a) longer 1.0 ;;
+    longer-b) longer 0.5 ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others longer-a longer-b eval figures" >&2; exit 2 ;;
   esac
 done
