@@ -54,10 +54,14 @@ TEAM_SIZE_RUN = "corl19x8_k3_r1.0-seed0"
 SCALINGS = {"density": "start disc sqrt(N/10) (fixed density)", "reference": "start disc N^(1/4) (gym-flock's)"}
 
 
-def k_sweep(runs: Path, radius: str) -> dict[str, list]:
-    """Per K: each seed's trained policy (cost, connected share), and the experts' at the sweep's radius."""
+SHORT_SWEEP = "short_k{k}_r1.0"  # cost vs K at r = 1.0 in the shorter regime (configs/flocking_k3.yaml)
+
+
+def k_sweep(runs: Path, radius: str, stem: str | None = None) -> dict[str, list]:
+    """Per K: each seed's trained policy (cost, connected share) of the runs `stem` (default: the radius's
+    sweep), and the experts' at the radius (evaluated in that sweep's K = 3, seed 0 run)."""
     table: dict[str, list] = {"K": [], "seeds": [], "connected": [], "mean": []}
-    stem = SWEEPS[radius]
+    stem = stem or SWEEPS[radius]
     for k in (1, 2, 3, 4):
         paths = sorted(runs.glob(stem.format(k=k) + "-seed*/eval/trained.json"))
         results = [_eval(p) for p in paths]
@@ -66,7 +70,7 @@ def k_sweep(runs: Path, radius: str) -> dict[str, list]:
         table["seeds"].append(costs)
         table["connected"].append([_connected(r, "trained") for r in results])
         table["mean"].append(float(np.mean([c[0] for c in costs])) if costs else float("nan"))
-    base = runs / (stem.format(k=3) + "-seed0") / "eval"
+    base = runs / (SWEEPS[radius].format(k=3) + "-seed0") / "eval"
     for name in EXPERTS:
         path = base / f"{name}.json"
         table[name] = [_cost(_eval(path), name), _connected(_eval(path), name)] if path.exists() else None
@@ -161,34 +165,37 @@ def _num(x: float) -> str:
     return f"{x:,.0f}" if x >= 1000 else f"{x:.1f}"
 
 
+def _k_table(table: dict[str, list]) -> list[str]:
+    """Markdown rows of one cost-vs-K table (`k_sweep`)."""
+    central = table["flocking_central"]
+    lines = [
+        "| policy | seed 0 | seed 1 | mean | / centralized | / K=1 | connected at the end |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    k1 = table["mean"][0]
+    rows = zip(table["K"], table["seeds"], table["connected"], table["mean"], strict=True)
+    for k, costs, connected, mean in rows:
+        cells = [f"{_num(c)} ± {_num(ci)}" for c, ci in costs] + [""] * (2 - len(costs))
+        ratio = f"{mean / central[0][0]:.2f}x" if central else ""
+        shares = ", ".join(f"{x:.2f}" for x in connected)
+        ratio_k1 = f"{mean / k1:.2f}"
+        lines.append(
+            f"| delayed filter K = {k} | {cells[0]} | {cells[1]} | {_num(mean)} | {ratio} | {ratio_k1} | {shares} |"
+        )
+    for name in EXPERTS:
+        if table[name] is not None:
+            (cost, ci), connected = table[name]
+            ratio = f"{cost / central[0][0]:.2f}x" if central else ""
+            lines.append(f"| {LABELS[name]} | {_num(cost)} ± {_num(ci)} | | | {ratio} | | {connected:.2f} |")
+    return lines
+
+
 def summary(runs: Path) -> str:
     """The tables of flocking_delayed.md: cost vs K per radius, the other settings, team sizes."""
     lines: list[str] = []
     for radius in SWEEPS:
-        table = k_sweep(runs, radius)
-        central = table["flocking_central"]
-        lines += [
-            f"### r = {radius}",
-            "",
-            "| policy | seed 0 | seed 1 | mean | / centralized | / K=1 | connected at the end |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        k1 = table["mean"][0]
-        rows = zip(table["K"], table["seeds"], table["connected"], table["mean"], strict=True)
-        for k, costs, connected, mean in rows:
-            cells = [f"{_num(c)} ± {_num(ci)}" for c, ci in costs] + [""] * (2 - len(costs))
-            ratio = f"{mean / central[0][0]:.2f}x" if central else ""
-            shares = ", ".join(f"{x:.2f}" for x in connected)
-            lines.append(
-                f"| delayed filter K = {k} | {cells[0]} | {cells[1]} | {_num(mean)} | {ratio} | {mean / k1:.2f} "
-                f"| {shares} |"
-            )
-        for name in EXPERTS:
-            if table[name] is not None:
-                (cost, ci), connected = table[name]
-                ratio = f"{cost / central[0][0]:.2f}x" if central else ""
-                lines.append(f"| {LABELS[name]} | {_num(cost)} ± {_num(ci)} | | | {ratio} | | {connected:.2f} |")
-        lines.append("")
+        lines += [f"### r = {radius}", "", *_k_table(k_sweep(runs, radius)), ""]
+    lines += ["### r = 1.0, shorter regime", "", *_k_table(k_sweep(runs, "1.0", SHORT_SWEEP)), ""]
     lines += [
         "### K = 3, seed 0: one environment (the original) against 8 episodes side by side",
         "",
@@ -290,7 +297,11 @@ def tables(runs: Path) -> str:
         "| run | policy " + head,
         "|---|---|---|---|---|---|---|---|",
     ]
-    folders = sorted(runs.glob("corl19*-seed*/eval")) + sorted(runs.glob("flocking_k3*-seed*/eval"))
+    folders = [
+        folder
+        for stem in ("corl19", "short", "longer", "flocking_k3")
+        for folder in sorted(runs.glob(f"{stem}*-seed*/eval"))
+    ]
     for folder in folders:
         for name in ("trained", *EXPERTS):
             path = folder / f"{name}.json"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Flocking with delayed communication (CoRL'19): train, evaluate, plot — docs/results/flocking_delayed.md.
 #
-#   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others longer-a
-#                                                       longer-b eval figures
+#   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
+#                                                       k-sweep-short longer-a longer-b eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -13,7 +13,8 @@
 # episode, updates after every 8 episodes instead of after each. Stage `original` trains K = 3, seed 0
 # at both radii exactly as the original did (one environment), to compare. The other tables use the
 # shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions);
-# stages longer-a/b run that learner on 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0).
+# k-sweep-short is cost vs K in that regime at r = 1.0 (2 seeds); stages longer-a/b run its learner on
+# 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0).
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -85,6 +86,14 @@ longer() {  # RADIUS: the shorter regime's learner on 1000-step episodes, 20 rou
   done
 }
 
+k_sweep_short() {  # K = 1..4, seeds 0 and 1, r = 1.0, the shorter regime
+  for k in 1 2 3 4; do
+    for seed in 0 1; do
+      train "short_k${k}_r1.0" "$seed" configs/flocking_k3.yaml task.options.levels="$k"
+    done
+  done
+}
+
 evaluations() {
   for r in 1.0 0.5; do
     for k in 1 2 3 4; do
@@ -107,6 +116,11 @@ evaluations() {
     evaluate "$RUNS/longer_k4_r$r-seed0"
     wait
     evaluate "$RUNS/longer_k1_r$r-seed0"
+  done
+  for k in 1 2 3 4; do
+    evaluate "$RUNS/short_k${k}_r1.0-seed0" &
+    evaluate "$RUNS/short_k${k}_r1.0-seed1"
+    wait
   done
   evaluate "$RUNS/flocking_k3-seed0" experts &
   evaluate "$RUNS/flocking_k3_a100-seed0" experts
@@ -132,17 +146,18 @@ figures() {
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others longer-a longer-b eval figures)
+[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b eval figures)
 for stage in "${stages[@]}"; do
   case $stage in
     k-sweep-a) k_sweep 1.0 ;;
     k-sweep-b) k_sweep 0.5 ;;
     original) original ;;
+    k-sweep-short) k_sweep_short ;;
     longer-a) longer 1.0 ;;
     longer-b) longer 0.5 ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others longer-a longer-b eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b eval figures" >&2; exit 2 ;;
   esac
 done
