@@ -211,6 +211,18 @@ CASES = [
     _case("render_not_a_run", "render emptydir", "run"),
     _case("render_untrained_run", "render half_run", "checkpoint"),
     _case("render_out_of_memory", "render run", "--agents", "memory", fail="swarmgnn.experiment.render.build_task"),
+    # report
+    _case("report_not_a_run", "report emptydir -o r.html", "run", "not a run folder"),
+    _case("report_run_missing", "report nowhere -o r.html", "run"),
+    _case("report_out_format", "report run -o r.xyz", "--out", ".html"),
+    _case("report_out_inside_a_file", "report run -o afile.txt/r.html", "--out", "is a file"),
+    _case("report_gif_steps_0", "report run --gif-steps 0 -o r.html", "--gif-steps"),
+    # sweep
+    _case("sweep_file_missing", "sweep nowhere.yaml", "sweep", "no such file"),
+    _case("sweep_file_not_a_mapping", "sweep list.yaml", "sweep", "mapping"),
+    _case("sweep_unknown_key", "sweep bad_sweep.yaml", "grid.learner.options.nope", "unknown key"),
+    _case("sweep_base_missing", "sweep sweep_no_base.yaml --dry-run", "base", "no such file"),
+    _case("sweep_workers_0", "sweep bad_sweep.yaml --workers 0", "--workers"),
     # record-expert
     _case("record_transitions_0", f"{REC} --transitions 0", "--transitions"),
     _case("record_transitions_huge", f"{REC} --transitions {10**12}", "--transitions"),
@@ -264,6 +276,9 @@ def make_workspace(root: Path) -> None:
     (root / "locked.yaml").write_text("name: x\n")
     (root / "locked.yaml").chmod(0)
     (root / "afile.txt").write_text("the user's notes\n")
+    sweep = "name: s\nbase: {}\ngrid: {learner.options.nope: [1, 2]}\nseeds: [0]\nmetric: validation_return\n"
+    (root / "bad_sweep.yaml").write_text(sweep)
+    (root / "sweep_no_base.yaml").write_text("name: s\nbase: nowhere.yaml\nseeds: [0]\nmetric: validation_return\n")
     for folder in ("cfgdir", "emptydir", "foreign", "ckpt"):
         (root / folder).mkdir()
     (root / "foreign" / "notes.txt").write_text("mine\n")
