@@ -443,3 +443,26 @@ def test_compiled_neighbour_mean_gives_the_bits_of_the_torch_one(dtype: torch.dt
     want = incoming_mean(values.index_select(0, edges[0]), edges, 120)
     assert torch.equal(neighbour_mean(values, edges), want)
     assert (want == 0).all(dim=1).any()  # a robot without neighbours
+
+
+@pytest.mark.parametrize("radius", [0.5, 2.0])
+def test_sqrt_radius_experts_match_dense_reference(radius: float) -> None:
+    """gym-flock's `potential_grad` cutoff as written (gradient where s <= r, s = squared distance):
+    the centralized expert sums it over every pair, the local one over the neighbours (s < r^2)."""
+    env = make_task("point_flocking", num_envs=2, n_agents=40, seed=0, comm_range=radius, dtype="float64")
+    env.reset(seed=3)
+    state = env.state()
+    pos, vel = state["pos"], state["vel"]
+    dp = pos.unsqueeze(2) - pos.unsqueeze(1)  # [B, N, N, 2]: p_i - p_j
+    dv = vel.unsqueeze(2) - vel.unsqueeze(1)
+    s = squared_norm(dp)
+    s.diagonal(dim1=1, dim2=2).fill_(math.inf)
+    grad = potential_gradient(dp, s)
+    within_r = (s <= radius).unsqueeze(-1)
+    neighbour = (s < radius * radius).unsqueeze(-1)
+    central = -(grad * within_r).sum(2) - dv.sum(2)
+    local = -(grad * (within_r & neighbour)).sum(2) - (dv * neighbour).sum(2)
+    for name, accel in (("flocking_central_sqrt_r", central), ("flocking_local_sqrt_r", local)):
+        expected = accel.clamp(-10.0, 10.0) / 10.0
+        actions = EXPERTS.get(name)(env.action_space, 0).act(state)
+        assert torch.allclose(actions, expected, rtol=0, atol=1e-12), name

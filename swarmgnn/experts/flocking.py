@@ -47,22 +47,6 @@ def potential(r: Tensor) -> Tensor:
     return 1.0 / r**2 + torch.log(r**2)
 
 
-def pair_sums(pos: Tensor, vel: Tensor, edge_index: Tensor, keep: Tensor | None = None) -> tuple[Tensor, Tensor]:
-    """Sums over each robot's incoming edges (neighbour j -> robot i) `[B, N, 2]` each:
-    `sum_j (v_i - v_j)` and `sum_j grad U`, the latter only over the edges where `keep` `[E]` holds."""
-    b, n, _ = pos.shape
-    src, dst = edge_index[0], edge_index[1]
-    flat_pos, flat_vel = pos.reshape(b * n, 2), vel.reshape(b * n, 2)
-    dp = flat_pos[dst] - flat_pos[src]
-    grad = potential_gradient(dp, squared_norm(dp))
-    if keep is not None:
-        grad = grad * keep.unsqueeze(-1).to(grad.dtype)
-    dv = flat_vel[dst] - flat_vel[src]
-    dv_sum = torch.zeros_like(flat_vel).index_add_(0, dst, dv)
-    grad_sum = torch.zeros_like(flat_pos).index_add_(0, dst, grad)
-    return dv_sum.view(b, n, 2), grad_sum.view(b, n, 2)
-
-
 def consensus_all(vel: Tensor) -> Tensor:
     """`sum_j (v_i - v_j)` over the whole team `[B, N, 2]`: `N v_i - sum_j v_j`."""
     return vel.shape[1] * vel - vel.sum(dim=1, keepdim=True)
@@ -82,24 +66,35 @@ def comm_sums(state: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
     `comm_edges` (or a radius graph of its own)."""
     if "comm_grad_sum" in state:
         return state["comm_dv_sum"], state["comm_grad_sum"]
-    pos = state["pos"]
-    edges = state.get("comm_edges")
-    if edges is None:
-        edges = open_radius_edges(pos, float(state["comm_radius"][0]))
-    sums = neighbour_sums(pos, state["vel"], edges)
+    sums = neighbour_sums(state["pos"], state["vel"], _comm_edges(state))
     return sums.dv, sums.grad
 
 
-def _sqrt_radius_edges(state: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
-    """The edges of the "sqrt_radius" potential and which of them count."""
+def _comm_edges(state: dict[str, Tensor]) -> Tensor:
+    """The communication edges `[2, E]` (s < r^2): the state's, or a radius graph of its own."""
+    edges = state.get("comm_edges")
+    if edges is None:
+        edges = open_radius_edges(state["pos"], float(state["comm_radius"][0]))
+    return edges
+
+
+def sqrt_radius_edges(state: dict[str, Tensor]) -> Tensor:
+    """The edges `[2, E]` that gym-flock's `potential_grad` cutoff as written can keep (s <= r, which
+    reaches beyond the communication graph for r < 1)."""
     pos, radius = state["pos"], float(state["comm_radius"][0])
     edges = state.get("comm_edges")
-    # gym-flock's potential_grad: gradient 0 where s > r (s = r^2 compared with r itself).
     if edges is None or math.sqrt(radius) > radius:
         edges = radius_edges(pos, math.sqrt(radius) * (1 + 1e-12) + 1e-300)
+    return edges
+
+
+def grad_sum_within_sqrt_radius(state: dict[str, Tensor], edges: Tensor) -> Tensor:
+    """`sum_j grad U` `[B, N, 2]` over the `edges` where s <= r: gym-flock's `potential_grad`
+    compares s = r^2 with r itself."""
+    pos = state["pos"]
     flat = pos.reshape(-1, 2)
-    s = squared_norm(flat[edges[1]] - flat[edges[0]])
-    return edges, s <= radius
+    keep = squared_norm(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
+    return neighbour_sums(pos, state["vel"], edges[:, keep]).grad
 
 
 class _FlockingExpert:
@@ -138,7 +133,7 @@ class CentralizedFlockingExpert(_FlockingExpert):
         if self.cutoff == "all_pairs":
             grad_sum = dense_potential_sum(pos)
         elif self.cutoff == "sqrt_radius":
-            grad_sum = pair_sums(pos, vel, *_sqrt_radius_edges(state))[1]
+            grad_sum = grad_sum_within_sqrt_radius(state, sqrt_radius_edges(state))
         else:
             grad_sum = comm_sums(state)[1]
         return -grad_sum - consensus_all(vel)
@@ -150,14 +145,7 @@ class LocalFlockingExpert(_FlockingExpert):
     cutoffs = ("radius", "sqrt_radius")
 
     def acceleration(self, state: dict[str, Tensor]) -> Tensor:
-        if self.cutoff == "radius":
-            dv_sum, grad_sum = comm_sums(state)
-            return -grad_sum - dv_sum
-        pos, vel = state["pos"], state["vel"]
-        edges = state.get("comm_edges")
-        if edges is None:
-            edges = open_radius_edges(pos, float(state["comm_radius"][0]))
-        flat = pos.reshape(-1, 2)
-        keep = squared_norm(flat[edges[1]] - flat[edges[0]]) <= float(state["comm_radius"][0])
-        dv_sum, grad_sum = pair_sums(pos, vel, edges, keep)
+        dv_sum, grad_sum = comm_sums(state)
+        if self.cutoff == "sqrt_radius":
+            grad_sum = grad_sum_within_sqrt_radius(state, _comm_edges(state))
         return -grad_sum - dv_sum
