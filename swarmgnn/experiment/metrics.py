@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 
 from torch.utils.tensorboard import SummaryWriter
@@ -68,3 +69,14 @@ def read_metrics(run_dir: Path) -> list[dict[str, float]]:
     path = RunLayout(run_dir).metrics
     with path.open() as f:
         return [{k: float(v) if v not in ("", None) else float("nan") for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def logged_values(rows: list[dict[str, float]], column: str) -> list[float]:
+    """The values of `column` in metrics rows (`read_metrics`) that are numbers, in row order."""
+    return [row[column] for row in rows if column in row and not math.isnan(row[column])]
+
+
+def last_value(rows: list[dict[str, float]], column: str) -> float:
+    """The last logged (non-NaN) value of `column` in metrics rows; NaN when it has none."""
+    values = logged_values(rows, column)
+    return values[-1] if values else math.nan

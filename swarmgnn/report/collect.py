@@ -11,7 +11,7 @@ from typing import Any
 
 from swarmgnn.core.errors import RunError
 from swarmgnn.experiment.layout import RunLayout
-from swarmgnn.experiment.metrics import read_metrics
+from swarmgnn.experiment.metrics import last_value, logged_values, read_metrics
 from swarmgnn.experiment.train import load_run_config
 
 TRAINED = "trained"
@@ -59,12 +59,11 @@ class RunData:
 
     def final(self, column: str) -> float:
         """The last value of a metrics column that is a number (NaN where there is none)."""
-        values = [row[column] for row in self.rows if column in row and not math.isnan(row[column])]
-        return values[-1] if values else math.nan
+        return last_value(self.rows, column)
 
     def best(self, column: str) -> float:
         """The largest value of a metrics column (NaN where there is none)."""
-        values = [row[column] for row in self.rows if column in row and not math.isnan(row[column])]
+        values = logged_values(self.rows, column)
         return max(values) if values else math.nan
 
     def headline_eval(self) -> tuple[EvalResult, str] | None:

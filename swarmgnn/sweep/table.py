@@ -16,10 +16,10 @@ from typing import Any
 from rich.table import Table
 
 from swarmgnn.experiment.layout import RunLayout
-from swarmgnn.experiment.metrics import read_metrics
+from swarmgnn.experiment.metrics import last_value, read_metrics
 from swarmgnn.experiment.stats import mean_ci
 from swarmgnn.sweep.spec import Sweep, Trial
-from swarmgnn.sweep.trial import FINISHED, final_value
+from swarmgnn.sweep.trial import FINISHED
 
 FAILED, STOPPED = "failed", "stopped"
 
@@ -66,7 +66,7 @@ def record(trial: Trial, metric: str, status: str, error: str | None) -> TrialRe
     metrics = RunLayout(trial.run_dir).metrics
     rows = read_metrics(trial.run_dir) if metrics.is_file() else []
     transitions = int(rows[-1]["transitions"]) if rows else 0
-    return TrialRecord(trial, status, error, final_value(rows, metric), transitions)
+    return TrialRecord(trial, status, error, last_value(rows, metric), transitions)
 
 
 def rank(records: list[TrialRecord], mode: str) -> list[ConfigRow]:

@@ -9,7 +9,6 @@ trial's own config (its total transitions may grow) and nothing swarmgnn does no
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -76,15 +75,6 @@ def one_line(err: BaseException) -> str:
         return str(err)
     text = str(err).strip().splitlines()
     return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
-
-
-def final_value(rows: list[dict[str, float]], metric: str) -> float:
-    """The metric's last logged (non-NaN) value in a run's metrics rows; NaN when it has none."""
-    for row in reversed(rows):
-        value = row.get(metric, math.nan)
-        if not math.isnan(value):
-            return value
-    return math.nan
 
 
 def _without_total(config: dict) -> dict:
