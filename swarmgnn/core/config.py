@@ -188,6 +188,9 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
         if value is None and type(None) in args:
             return None
         arms = [a for a in args if a is not type(None)]
+        for arm in arms:  # a mapping for a nested config: its own error names the key inside it
+            if isinstance(value, Mapping) and isinstance(arm, type) and issubclass(arm, Config):
+                return parse_config(arm, value, path)
         for arm in arms:
             try:
                 return _coerce(value, arm, path)
