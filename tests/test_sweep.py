@@ -175,6 +175,11 @@ def _with(changes):
         ({"base": None}, ["base: is required"]),
         ({"base": "missing.yaml"}, ["base: no such file"]),
         ({"grids": {}}, ["grids: unknown key", "allowed:"]),
+        ({"metric": "eval/normalized_return"}, ["metric: eval/normalized_return needs an eval: section"]),
+        ({"metric": "eval/nope", "eval": {}}, ["metric: unknown evaluation metric 'eval/nope'", "allowed:"]),
+        ({"eval": {"experts": ["nobody"]}}, ["eval.experts: unknown 'nobody'", "allowed:"]),
+        ({"eval": {"agents": [0]}}, ["eval.agents: must be in [1, 10,000], got 0"]),
+        ({"eval": {"checkpoint": "first"}}, ["eval.checkpoint: unknown 'first'; allowed: best, last"]),
     ],
 )
 def test_bad_sweep_file_is_one_line_before_any_trial(tmp_path, changes, fragments):
@@ -227,3 +232,47 @@ def test_asha_stops_poor_trials_early_and_leaves_them_resumable(local_ray, tmp_p
     assert all(t["transitions"] < 640 for t in stopped)
     listed = invoke("sweep", path, "--out", out, "--dry-run")
     assert listed.output.count("resumable") == len(stopped), listed.output
+
+
+@pytest.mark.slow
+def test_sweep_evaluates_each_trial_at_every_team_size_and_ranks_by_it(local_ray, tmp_path):
+    sweep = {
+        "base": TINY,
+        "grid": {"task.n_agents": [2, 3]},
+        "seeds": [0, 1],
+        "metric": "eval/normalized_return",
+        "eval": {"episodes": 4, "agents": [3, 4], "checkpoint": "best", "experts": ["obstacle_avoiding"]},
+    }
+    path = tmp_path / "eval.yaml"
+    path.write_text(yaml.safe_dump(sweep, sort_keys=False))
+    out = tmp_path / "out"
+    result = invoke("sweep", path, "--out", out, "--workers", 2)
+    assert result.exit_code == 0, result.output
+    trials = _summary(out)["trials"]
+    assert len(trials) == 4 and all(t["status"] == "finished" for t in trials)
+    table = (out / "sweep.md").read_text()
+    assert "## Evaluation: normalized return by team size" in table and "| 4 robots |" in table
+    stamps = {}
+    for t in trials:
+        run_dir = out / "trials" / t["trial"]
+        results = json.loads((RunLayout(run_dir).eval_dir / "sweep.json").read_text())
+        own = t["varied"]["task.n_agents"]
+        assert list(results["sizes"]) == [str(own), *(str(n) for n in (3, 4) if n != own)]
+        assert set(results["sizes"]["4"]) == {"trained", "random", "idle", "goal_seeking", "obstacle_avoiding"}
+        assert results["checkpoint"] == "last.pt"  # no validation: the last checkpoint
+        assert t["final_metric"] == pytest.approx(results["sizes"][str(own)]["trained"]["normalized_return"])
+        assert t["eval_normalized_return"]["4"]["idle"] == pytest.approx(0.0)
+        stamps[t["trial"]] = (RunLayout(run_dir).eval_dir / "sweep.json").stat().st_mtime_ns
+    listed = invoke("sweep", path, "--out", out, "--dry-run")
+    assert "to evaluate" not in listed.output and listed.output.count("finished") == 4, listed.output
+    # A wider evaluation re-evaluates the finished trials without training them again.
+    sweep["eval"]["agents"] = [3, 4, 5]
+    path.write_text(yaml.safe_dump(sweep, sort_keys=False))
+    assert invoke("sweep", path, "--out", out, "--dry-run").output.count("finished, to evaluate") == 4
+    again = invoke("sweep", path, "--out", out, "--workers", 2)
+    assert again.exit_code == 0, again.output
+    assert "0 of 4 trials to run (0 resumed), 4 finished to evaluate" in again.output
+    for t in _summary(out)["trials"]:
+        assert "5" in t["eval_normalized_return"]
+        run_dir = out / "trials" / t["trial"]
+        assert (RunLayout(run_dir).eval_dir / "sweep.json").stat().st_mtime_ns > stamps[t["trial"]]

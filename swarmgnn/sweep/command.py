@@ -3,6 +3,7 @@ then write the sweep folder's sweep.json, sweep.md and sweep.png from the trials
 
 SWEEP/trials/CONFIG-seedS/   one run folder per trial (as `swarmgnn train` writes it)
 SWEEP/sweep.json             every trial: config id, varied values, seed, run folder, status, error, metric
+SWEEP/trials/.../eval/sweep.json   with an eval: section, the trial's evaluation (sweep/evaluation.py)
 SWEEP/sweep.md, sweep.png    the ranked table; each configuration's curve
 SWEEP/ray/                   Ray Tune's own files; SWEEP/errors/TRIAL.txt: a failed trial's traceback
 """
@@ -44,6 +45,7 @@ def sweep(
     """Train every configuration x seed of a sweep file on Ray Tune; rank them by the metric."""
     # Imported here so that the other commands start without torch and Ray.
     from swarmgnn.experiment.files import write_atomic
+    from swarmgnn.sweep.evaluation import needs_eval
     from swarmgnn.sweep.spec import load_sweep
     from swarmgnn.sweep.table import FAILED, STOPPED, markdown, plot_curves, rank, record, rich_table
     from swarmgnn.sweep.trial import FINISHED, trial_state
@@ -61,29 +63,33 @@ def sweep(
     except SwarmgnnError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(code=2) from None
+    evaluation = plan.spec.eval
+    to_evaluate = [t for t in plan.trials if states[t.name] == FINISHED and needs_eval(evaluation, t.config, t.run_dir)]
     if dry_run:
-        console.print(_trials_table(plan, states))
+        shown = {**states, **{t.name: "finished, to evaluate" for t in to_evaluate}}
+        console.print(_trials_table(plan, shown))
         return
-    to_run = [t for t in plan.trials if states[t.name] != FINISHED]
+    to_run = [t for t in plan.trials if states[t.name] != FINISHED] + to_evaluate
     outcomes = {}
     if to_run:
         from swarmgnn.sweep.tune import run_on_ray
 
-        resumed = sum(states[t.name] != "new" for t in to_run)
+        resumed = sum(states[t.name] == "resumable" for t in to_run)
         console.print(
-            f"sweep {plan.name}: {len(to_run)} of {len(plan.trials)} trials to run ({resumed} resumed) "
-            f"into {plan.folder}/trials"
+            f"sweep {plan.name}: {len(to_run) - len(to_evaluate)} of {len(plan.trials)} trials to run "
+            f"({resumed} resumed), {len(to_evaluate)} finished to evaluate, into {plan.folder}/trials"
         )
         outcomes = run_on_ray(
             to_run,
             plan.folder / "ray",
             plan.folder / "errors",
-            plan.spec.metric,
+            plan.curve_metric,
             plan.spec.mode,
             workers,
             address,
             scheduler,
             retries,
+            evaluation,
         )
     records = []
     for trial in plan.trials:
@@ -93,7 +99,7 @@ def sweep(
         else:
             done = trial_state(trial.config, trial.run_dir, f"trials.{trial.name}") == FINISHED
             status, error = (FINISHED, None) if done else (STOPPED, None)
-        records.append(record(trial, plan.spec.metric, status, error))
+        records.append(record(trial, plan.spec.metric, status, error, by_eval=plan.spec.ranks_by_eval))
     rows = rank(records, plan.spec.mode)
     summary = {
         "name": plan.name,

@@ -9,8 +9,9 @@
       learner.options.gamma: {uniform: [0.95, 0.999]}
     samples: 4
     seeds: [0, 1, 2]
-    metric: validation_return                     # a metrics.csv column; its last logged value ranks
-    mode: max
+    metric: validation_return                     # a metrics.csv column (its last logged value ranks),
+    mode: max                                     # or eval/normalized_return with an eval: section
+    eval: {episodes: 100, agents: [5, 9, 12, 50]} # evaluate each finished trial (sweep/evaluation.py)
 
 `load_sweep` builds and checks every trial's full config (`config_from_dict`) before anything
 runs. The sampled values are drawn here from `sample_seed`, not by Ray: a second invocation draws
@@ -34,6 +35,7 @@ from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.experiment.config import ExperimentConfig, config_from_dict, merge, read_yaml
 from swarmgnn.experiment.run import metrics_columns
+from swarmgnn.sweep.evaluation import SweepEval, check_eval_metric
 
 MODES = ("max", "min")
 DISTRIBUTIONS = ("choice", "uniform", "loguniform")
@@ -55,8 +57,11 @@ class SweepSpec(Config):
     samples: int = setting(1, "draws of the sampled keys, each crossed with the grid", ge=1, le=10_000)
     sample_seed: int = setting(0, "seed of the draws (the same seed draws the same values)", ge=0, le=2**32 - 1)
     seeds: tuple[int, ...] = setting((0,), "the seeds each configuration trains with", ge=0, le=2**32 - 1, min_len=1)
-    metric: str = setting("validation_return", "the metrics.csv column to rank by (its last logged value)")
+    metric: str = setting(
+        "validation_return", "the metrics.csv column to rank by (its last logged value), or eval/KEY (needs eval)"
+    )
     mode: str = setting("max", "rank by the largest (max) or the smallest (min) metric", choices=MODES)
+    eval: SweepEval | None = setting(None, "evaluate each finished trial: episodes, agents, checkpoint, experts")
 
     def check(self, path: str) -> None:
         if self.base is None:
@@ -77,7 +82,12 @@ class SweepSpec(Config):
             raise ConfigError(f"sample.{key}", "is in grid too; allowed: each key in one of grid and sample")
         for key in (self.grid.keys() | self.sample.keys()) & self.overrides.keys():
             raise ConfigError(f"overrides.{key}", "is varied too (grid or sample); allowed: a key fixed or varied")
-        _check_metric(self.metric)
+        if not check_eval_metric(self.metric, self.eval):
+            _check_metric(self.metric)
+
+    @property
+    def ranks_by_eval(self) -> bool:
+        return check_eval_metric(self.metric, self.eval)
 
 
 @dataclass(frozen=True)
@@ -107,6 +117,16 @@ class Sweep:
     @property
     def varied_keys(self) -> list[str]:
         return [*self.spec.grid, *self.spec.sample]
+
+    @property
+    def curve_metric(self) -> str:
+        """The metrics.csv column the trials report while they train and the curves show: the
+        ranking metric, or for an evaluation metric the validation return (the episode return
+        where a trial does not validate)."""
+        if not self.spec.ranks_by_eval:
+            return self.spec.metric
+        validating = all(t.config.train.validate_every > 0 for t in self.trials)
+        return "validation_return" if validating else "episode_return"
 
 
 def load_sweep(path: Path, out: Path | None = None) -> Sweep:

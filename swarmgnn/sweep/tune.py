@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from swarmgnn.sweep.evaluation import SweepEval
 from swarmgnn.sweep.spec import Trial
 from swarmgnn.sweep.trial import one_line, run_trial
 
@@ -47,9 +48,11 @@ def run_on_ray(
     address: str | None,
     scheduler: str,
     retries: int,
+    evaluation: SweepEval | None = None,
 ) -> dict[str, Outcome]:
-    """Run `trials` on Ray Tune (a local Ray, or the cluster at `address`), at most `workers` at once;
-    returns the outcome of each by trial name. Uses the Ray session already started, if one is."""
+    """Run `trials` on Ray Tune (a local Ray, or the cluster at `address`), at most `workers` at once,
+    each evaluated once finished when `evaluation` is given; returns the outcome of each by trial
+    name. `metric` is the metrics.csv column reported to Tune. Uses the Ray session already started, if one is."""
     # Tune's newer console output ignores verbose=0; the table at the end is the sweep's report.
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     import ray
@@ -63,7 +66,11 @@ def run_on_ray(
     try:
         payload = {t.name: {"config": t.config.to_dict(), "run_dir": str(t.run_dir.absolute())} for t in trials}
         trainable = tune.with_parameters(
-            _trainable, trials=payload, metric=metric, errors_dir=str(errors_dir.absolute())
+            _trainable,
+            trials=payload,
+            metric=metric,
+            errors_dir=str(errors_dir.absolute()),
+            evaluation=None if evaluation is None else evaluation.to_dict(),
         )
         tuner = tune.Tuner(
             tune.with_resources(trainable, {"cpu": threads}),
@@ -117,12 +124,22 @@ def _scheduler(name: str, trials: list[Trial], metric: str, mode: str) -> Any:
     )
 
 
-def _trainable(params: dict[str, Any], trials: dict[str, dict[str, Any]], metric: str, errors_dir: str) -> None:
+def _trainable(
+    params: dict[str, Any],
+    trials: dict[str, dict[str, Any]],
+    metric: str,
+    errors_dir: str,
+    evaluation: dict[str, Any] | None,
+) -> None:
     """One Tune trial: train the sweep trial `params["trial"]` into its run folder, reporting each
-    metrics row (with the metric's latest logged value carried over rows that have none)."""
+    metrics row (with the metric's latest logged value carried over rows that have none), then
+    evaluate it when the sweep has an `eval:` section and its evaluation file is not up to date."""
     from ray import tune
 
+    from swarmgnn.core.config import parse_config
     from swarmgnn.experiment.config import config_from_dict
+    from swarmgnn.sweep.evaluation import evaluate_trial, needs_eval
+    from swarmgnn.sweep.trial import FINISHED, trial_state
 
     name = params["trial"]
     trial = trials[name]
@@ -138,7 +155,12 @@ def _trainable(params: dict[str, Any], trials: dict[str, dict[str, Any]], metric
         tune.report({**values, "transitions": int(row["transitions"]), tune_key(metric): latest["value"]})
 
     try:
-        run_trial(config_from_dict(trial["config"]), Path(trial["run_dir"]), metric, report)
+        config, run_dir = config_from_dict(trial["config"]), Path(trial["run_dir"])
+        run_trial(config, run_dir, metric, report)
+        spec = None if evaluation is None else parse_config(SweepEval, evaluation, "eval")
+        finished = trial_state(config, run_dir, "trial") == FINISHED
+        if spec is not None and finished and needs_eval(spec, config, run_dir):
+            evaluate_trial(spec, config, run_dir)
     except Exception as err:  # recorded as the trial's failure; the other trials go on
         error_file.parent.mkdir(parents=True, exist_ok=True)
         error_file.write_text(traceback.format_exc())
