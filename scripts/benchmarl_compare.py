@@ -94,7 +94,8 @@ DESCRIPTIONS = {
     "gat": {
         "swarmgnn": f"actor `{{backbone: gnn, conv: gat, hidden: [{GAT_WIDTH}, {GAT_WIDTH}], edge_features: false, "
         "self_loops: true, residual: false}` (GATConv, 1 head, ReLU after each) + Linear(64, 9) logits on the full "
-        "graph; critic as in MLP",
+        "graph, the GATConv layers computed per environment by `dense_gat` (the graph is a complete team); critic "
+        "as in MLP",
         "benchmarl": f"actor `SequenceModelConfig([GnnConfig(GATConv), GnnConfig(GATConv), MlpConfig(num_cells=[])], "
         f"intermediate_sizes=[{GAT_WIDTH}, {GAT_WIDTH}])` (topology full, GATConv's own self-loops, 1 head, no "
         "edge features, no activation between) -> 9 logits; critic as in MLP",
@@ -680,6 +681,15 @@ WORK_NOTE = [
     "for swarmgnn against 72,000 for BenchMARL; per robot and frame, actor and critic together about 91,000 against "
     "87,000 with the MLP actor, and about 27,000 against 24,000 with the GAT actor. The IPPO rows give both sides a "
     "critic per robot on the robot's own features.",
+    "",
+    "**Where swarmgnn's time goes.** The MLP rows are the same matrix products on both sides (profiled: matmuls "
+    "and tanh's backward are about 80% of swarmgnn's update at B = 256, near this core's single-thread GEMM peak), "
+    "so the ratio there is the rest: a categorical distribution normalized without torch's softmax kernels (slow "
+    "over 9 actions), torch's fused Adam step, graphs built once per minibatch from cached index tensors, the "
+    "critic's and actor's robot rows as views. On the GAT rows BenchMARL runs PyG's `GATConv` on the edge list "
+    "(gathers, scatters and per-edge products over 16 edges per environment); swarmgnn runs the same layer and "
+    "weights on the complete team as one `[B, 1, 4, 4]` attention and a batched matmul (`models.gnn.dense_gat`, "
+    "equal to the edge-list layer to float rounding, tested), which is most of the GAT rows' margin.",
 ]
 
 

@@ -14,6 +14,7 @@ from swarmgnn.models.actor_critic import ActorCritic, build_actor_critic
 from swarmgnn.models.heads import (
     CategoricalHead,
     EdgeChoiceHead,
+    FewCategorical,
     GaussianHead,
     MultiCategoricalHead,
     PooledValueHead,
@@ -45,6 +46,28 @@ def test_categorical_matches_softmax_by_hand():
     torch.testing.assert_close(dist.log_prob(actions), expected)
     torch.testing.assert_close(dist.entropy(), -(log_p.exp() * log_p).sum(-1))
     torch.testing.assert_close(head.mode(dist), logits.argmax(-1))
+
+
+@pytest.mark.parametrize("scale", [1.0, 80.0])
+def test_few_categorical_is_torchs_categorical_with_its_gradients(scale):
+    gen = torch.Generator().manual_seed(1)
+    raw = torch.randn(64, 4, 9, generator=gen) * scale
+    raw[0, 0, :3] = float("-inf")  # masked choices, as the edge-choice head pads
+    actions = torch.randint(3, 9, (64, 4), generator=gen)
+    results = []
+    for make in (lambda x: torch.distributions.Categorical(logits=x), FewCategorical):
+        logits = raw.clone().requires_grad_(True)
+        dist = make(logits)
+        values = [dist.logits, dist.probs, dist.log_prob(actions), dist.entropy(), dist.mode]
+        (values[2].sum() + values[3].sum()).backward()
+        results.append([*values, logits.grad])
+    for ours, torchs in zip(results[1], results[0], strict=True):
+        torch.testing.assert_close(ours, torchs, rtol=1e-5, atol=1e-5)
+    torch.manual_seed(0)
+    sampled = FewCategorical(raw).sample((200,))
+    assert bool((sampled[:, 0, 0] >= 3).all())  # never a masked choice
+    frequencies = torch.bincount(FewCategorical(torch.zeros(20000, 3)).sample(), minlength=3) / 20000
+    torch.testing.assert_close(frequencies, torch.full((3,), 1 / 3), atol=0.02, rtol=0)
 
 
 def test_gaussian_mean_is_bounded_and_log_prob_is_the_normal_density():

@@ -251,3 +251,33 @@ def test_dqn_trains_with_every_model_by_a_config_change(model):
     assert len(losses) >= 3 and all(math.isfinite(loss) for loss in losses)
     changed = [not torch.equal(a, b) for a, b in zip(before, net.parameters(), strict=True)]
     assert all(changed), f"{changed.count(False)} of {len(changed)} parameter tensors did not change"
+
+
+@pytest.mark.parametrize("self_loops", [True, False])
+@pytest.mark.parametrize("heads", [1, 2])
+def test_gat_on_complete_teams_is_the_same_layer_dense(self_loops, heads):
+    """A full-topology batch without landmarks is marked `complete_team`; gat without edge features then
+    runs per environment on [B, n, n]: the same outputs and gradients as on the edge list."""
+    from dataclasses import replace
+
+    from swarmgnn.graphs import EntityGraphBuilder
+    from swarmgnn.graphs.masks import mask_graph_edges
+
+    gen = torch.Generator().manual_seed(3)
+    obs = {"agent_x": torch.randn(5, 4, 6, generator=gen), "agent_pos": torch.rand(5, 4, 2, generator=gen)}
+    graph = EntityGraphBuilder(6, topology="full")(obs)
+    assert graph.complete_team == 4
+    assert EntityGraphBuilder(6, topology="radius", comm_range=2.0)(obs).complete_team is None
+    assert mask_graph_edges(graph, torch.ones(graph.num_edges, dtype=torch.bool)).complete_team is None
+    torch.manual_seed(0)
+    options = {"conv": "gat", "hidden": [16, 16], "heads": heads, "edge_features": False, "self_loops": self_loops}
+    net = build_backbone("gnn", graph.x.shape[1], graph.edge_attr.shape[1], {**options, "residual": True})
+    results = []
+    for batch in (graph, replace(graph, complete_team=None)):
+        x = batch.x.clone().requires_grad_(True)
+        out = net(replace(batch, x=x))
+        (out * torch.linspace(-1, 1, out.numel()).view_as(out)).sum().backward()
+        results.append([out, x.grad, *(p.grad.clone() for p in net.parameters())])
+        net.zero_grad()
+    for dense, sparse in zip(*results, strict=True):
+        torch.testing.assert_close(dense, sparse, rtol=1e-5, atol=1e-5)

@@ -27,7 +27,7 @@ from typing import ClassVar
 import torch
 from torch import Tensor, nn
 
-from swarmgnn.algos.optim import MAX_COUNT
+from swarmgnn.algos.optim import MAX_COUNT, make_optimizer
 from swarmgnn.algos.rollout import Rollout, collect, gae
 from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.config import parse_config, setting
@@ -99,7 +99,7 @@ class PPO(Learner):
         self.policy = policy
         self.config = config
         self.team_value = bool(getattr(policy, "team_value", False))
-        self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=1e-5)
+        self.optimizer = make_optimizer("adam", policy.parameters(), config.lr, eps=1e-5)
         self.transitions = 0
         self.updates = 0
         self.obs: Observation | None = None

@@ -22,6 +22,11 @@ class GraphBatch:
         agent_index: `[B, N]` node ids of the robots that act, in robot order.
         candidate: optional `[E]` bool, the edges a robot may choose (edge-choice actions:
             a robot's candidates are the flagged edges into its node, in edge order).
+        complete_team: `n` when every environment's graph is its `n` robots and nothing else
+            (nodes env-major: environment b holds nodes b*n .. b*n + n - 1) joined by every
+            ordered pair of distinct robots; models may then use per-environment dense kernels
+            `[B, n, n]` instead of the edge list. None otherwise; whatever changes the edges of a
+            batch sets it to None.
     """
 
     x: Tensor
@@ -32,6 +37,7 @@ class GraphBatch:
     node_type: Tensor
     agent_index: Tensor
     candidate: Tensor | None = None
+    complete_team: int | None = None
 
     @property
     def num_graphs(self) -> int:
@@ -46,4 +52,4 @@ class GraphBatch:
         return int(self.edge_index.shape[1])
 
     def to(self, device: torch.device | str) -> GraphBatch:
-        return GraphBatch(**{k: None if v is None else v.to(device) for k, v in self.__dict__.items()})
+        return GraphBatch(**{k: v.to(device) if isinstance(v, Tensor) else v for k, v in self.__dict__.items()})

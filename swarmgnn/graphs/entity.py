@@ -99,8 +99,10 @@ class EntityGraphBuilder:
             x[:, :n, fa + fl + 2] = torch.arange(n, device=device, dtype=agent_x.dtype)
         pos = torch.cat([agent_pos, landmark_pos], dim=1) if n_landmarks else agent_pos
 
+        complete_team = None
         if self.topology == "full" and (self.landmark_range is None or n_landmarks == 0):
             edge_index, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device))
+            complete_team = n if n_landmarks == 0 else None
         else:
             edge_index = self._edges_by_distance(agent_pos, landmark_pos, nodes_per_env)
             _, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device), with_full_edges=False)
@@ -113,6 +115,7 @@ class EntityGraphBuilder:
             batch=batch,
             node_type=node_type,
             agent_index=agent_index,
+            complete_team=complete_team,
         )
 
     def _edges_by_distance(self, agent_pos: Tensor, landmark_pos: Tensor, nodes_per_env: int) -> Tensor:

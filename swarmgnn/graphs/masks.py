@@ -51,10 +51,10 @@ def drop_edges(
 def drop_graph_edges(graph: GraphBatch, p: float, generator: torch.Generator | None = None) -> GraphBatch:
     """A new `GraphBatch` with each edge (and its features) dropped with probability `p`."""
     edge_index, edge_attr = drop_edges(graph.edge_index, p, generator, graph.edge_attr)
-    return replace(graph, edge_index=edge_index, edge_attr=edge_attr)
+    return replace(graph, edge_index=edge_index, edge_attr=edge_attr, complete_team=None)
 
 
 def mask_graph_edges(graph: GraphBatch, mask: Tensor) -> GraphBatch:
     """A new `GraphBatch` with only the edges where `mask [E]` is True."""
     edge_index, edge_attr = mask_edges(graph.edge_index, mask, graph.edge_attr)
-    return replace(graph, edge_index=edge_index, edge_attr=edge_attr)
+    return replace(graph, edge_index=edge_index, edge_attr=edge_attr, complete_team=None)

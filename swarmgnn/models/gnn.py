@@ -13,6 +13,7 @@ from torch_geometric.utils import add_self_loops, remove_self_loops
 from swarmgnn.core.components import BackboneConfig
 from swarmgnn.core.config import setting
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.models.few import softmax_few
 from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 CONVS = ("gcn", "graphconv", "gat", "gatv2", "transformer")
@@ -92,6 +93,31 @@ def _conv(config: GNNConfig, in_dim: int, out_dim: int, edge_dim: int) -> nn.Mod
     )
 
 
+def dense_gat(conv: GATConv, x: Tensor, self_loops: bool) -> Tensor:
+    """`conv` (a PyG `GATConv` without edge features) on complete graphs, with its own weights:
+    `x [B, n, F]` -> `[B, n, C]` (`[B, n, H * C]` with `concat`), robot i attending to every robot j
+    of its environment (and itself with `self_loops`). The same values as `conv(x, edges)` on the
+    complete graph's edge list, to float rounding, from per-environment `[B, H, n, n]` attention
+    and one batched matmul instead of gathers and scatters over the edges."""
+    b, n, _ = x.shape
+    heads, width = conv.heads, conv.out_channels
+    res = conv.res(x) if conv.res is not None else None
+    h = conv.lin(x).view(b, n, heads, width)
+    src = (h * conv.att_src).sum(dim=-1).transpose(1, 2)  # [B, H, n]
+    dst = (h * conv.att_dst).sum(dim=-1).transpose(1, 2)
+    scores = nn.functional.leaky_relu(dst.unsqueeze(-1) + src.unsqueeze(-2), conv.negative_slope)  # [B, H, i, j]
+    if not self_loops:
+        scores = scores.masked_fill(torch.eye(n, dtype=torch.bool, device=x.device), float("-inf"))
+    weights = nn.functional.dropout(softmax_few(scores), p=conv.dropout, training=conv.training)
+    out = weights @ h.transpose(1, 2)  # [B, H, n, C]
+    out = out.transpose(1, 2).reshape(b, n, heads * width) if conv.concat else out.mean(dim=1)
+    if res is not None:
+        out = out + res
+    if conv.bias is not None:
+        out = out + conv.bias
+    return out
+
+
 class GNNBackbone(nn.Module):
     """A stack of PyG convolutions (`config.conv`) with an activation after each, then `head`.
 
@@ -104,6 +130,9 @@ class GNNBackbone(nn.Module):
     Modules: `convs` (the convolutions), `edge_weights` (gcn/graphconv with edge features:
     one `Linear(D, 1)` per layer), `skips` (gcn with `residual`: one `Linear` per layer),
     `head` (the MLP).
+
+    On a batch of complete teams (`graph.complete_team`), `gat` without edge features runs as
+    `dense_gat` per environment: the same layer and weights, fewer and cheaper kernels.
     """
 
     def __init__(self, node_dim: int, edge_dim: int, config: GNNConfig) -> None:
@@ -127,8 +156,15 @@ class GNNBackbone(nn.Module):
         self.out_dim = config.head[-1] if config.head else config.hidden[-1]
         self._edge_attr = config.edge_features and config.conv in ATTENTION
         self._add_loops = config.self_loops and config.conv in ("gat", "gatv2")
+        self._dense_gat = config.conv == "gat" and not self._edge_attr
 
     def forward(self, graph: GraphBatch) -> Tensor:
+        n = graph.complete_team
+        if self._dense_gat and n is not None and (self._add_loops or n > 1):
+            h = graph.x.view(-1, n, graph.x.shape[-1])
+            for conv in self.convs:
+                h = self.nonlinearity(dense_gat(conv, h, self._add_loops))
+            return self.head(h.reshape(graph.num_nodes, -1))
         h, edge_index = graph.x, graph.edge_index
         edge_attr = graph.edge_attr if self._edge_attr else None
         if self._add_loops:

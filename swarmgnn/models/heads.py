@@ -4,7 +4,8 @@ Every action head maps robot features `[B, N, H]` to a `torch.distributions.Dist
 whose batch shape is `[B, N]`: `log_prob(actions)` and `entropy()` are `[B, N]`, and
 `head.mode(dist)` is the deterministic action (argmax, or the bounded mean).
 
-- `DiscreteActions(n)` -> `CategoricalHead`: `Categorical` over n logits.
+- `DiscreteActions(n)` -> `CategoricalHead`: `Categorical` over n logits (`FewCategorical`, torch's
+  `Categorical` normalized without torch's softmax kernels, which are slow over a few actions).
 - `ContinuousActions(dim, low, high)` -> `GaussianHead`: `Independent(Normal)` with the mean
   bounded into the box by tanh and a state-independent learned log-std; with `squash: true`
   a `SquashedNormal` (a Gaussian pushed through tanh and scaled into the box, with the
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 from torch.distributions import Categorical, Distribution, Independent, Normal, constraints
+from torch.distributions.utils import lazy_property
 
 from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
@@ -39,6 +41,7 @@ from swarmgnn.core.spaces import (
     EdgeChoiceActions,
     MultiDiscreteActions,
 )
+from swarmgnn.models.few import log_softmax_few
 from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 _SCALAR = torch.Size()  # the default sample shape: one sample
@@ -140,6 +143,24 @@ class SquashedNormal(Distribution):
         return self.mode
 
 
+class FewCategorical(Categorical):
+    """torch's `Categorical` over logits `[..., n]` for a few actions n, normalized by
+    `models.few.log_softmax_few` and with `probs = exp(logits)` (torch's softmax kernels are slow
+    over a few actions, and PPO's update normalizes one per minibatch). The same values to float
+    rounding; sampling, log_prob, entropy and mode are torch's. The arguments are not validated
+    (an action out of range fails in log_prob's gather)."""
+
+    def __init__(self, logits: Tensor) -> None:
+        self.logits = log_softmax_few(logits)
+        self._param = self.logits
+        self._num_events = logits.shape[-1]
+        Distribution.__init__(self, logits.shape[:-1], validate_args=False)
+
+    @lazy_property
+    def probs(self) -> Tensor:
+        return self.logits.exp()
+
+
 class MultiCategorical(Distribution):
     """Independent categoricals, one per component: batch shape `[B, N]`, event shape `[C]`.
 
@@ -150,7 +171,7 @@ class MultiCategorical(Distribution):
     arg_constraints: dict = {}
 
     def __init__(self, logits: list[Tensor], validate_args: bool | None = None) -> None:
-        self.parts = [Categorical(logits=chunk) for chunk in logits]
+        self.parts = [FewCategorical(chunk) for chunk in logits]
         super().__init__(logits[0].shape[:-1], torch.Size([len(logits)]), validate_args=validate_args)
 
     def sample(self, sample_shape: torch.Size = _SCALAR) -> Tensor:
@@ -190,7 +211,7 @@ class CategoricalHead(ActionHead):
         self.out = nn.Linear(width, space.n)
 
     def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
-        return Categorical(logits=self.out(self.trunk(h)))
+        return FewCategorical(self.out(self.trunk(h)))
 
     def mode(self, dist: Distribution) -> Tensor:
         return dist.logits.argmax(dim=-1)
@@ -297,7 +318,7 @@ class EdgeChoiceHead(ActionHead):
         empty = ~valid.any(dim=-1, keepdim=True)
         valid = valid | (empty & (torch.arange(self.max_candidates, device=ids.device) == 0))
         scores = torch.where(empty, torch.zeros_like(scores), scores)
-        return Categorical(logits=scores.masked_fill(~valid, float("-inf")))
+        return FewCategorical(scores.masked_fill(~valid, float("-inf")))
 
     def mode(self, dist: Distribution) -> Tensor:
         return dist.logits.argmax(dim=-1)
