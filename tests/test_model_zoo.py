@@ -253,11 +253,12 @@ def test_dqn_trains_with_every_model_by_a_config_change(model):
     assert all(changed), f"{changed.count(False)} of {len(changed)} parameter tensors did not change"
 
 
+@pytest.mark.parametrize("edge_features", [False, True])
 @pytest.mark.parametrize("self_loops", [True, False])
 @pytest.mark.parametrize("heads", [1, 2])
-def test_gat_on_complete_teams_is_the_same_layer_dense(self_loops, heads):
-    """A full-topology batch without landmarks is marked `complete_team`; gat without edge features then
-    runs per environment on [B, n, n]: the same outputs and gradients as on the edge list."""
+def test_gat_on_complete_teams_is_the_same_layer_dense(self_loops, heads, edge_features):
+    """A full-topology batch without landmarks is marked `complete_team`; gat then runs per environment
+    on [B, n, n]: the same outputs and gradients as on the edge list."""
     from dataclasses import replace
 
     from swarmgnn.graphs import EntityGraphBuilder
@@ -270,7 +271,8 @@ def test_gat_on_complete_teams_is_the_same_layer_dense(self_loops, heads):
     assert EntityGraphBuilder(6, topology="radius", comm_range=2.0)(obs).complete_team is None
     assert mask_graph_edges(graph, torch.ones(graph.num_edges, dtype=torch.bool)).complete_team is None
     torch.manual_seed(0)
-    options = {"conv": "gat", "hidden": [16, 16], "heads": heads, "edge_features": False, "self_loops": self_loops}
+    options = {"conv": "gat", "hidden": [16, 16], "heads": heads, "edge_features": edge_features}
+    options["self_loops"] = self_loops
     net = build_backbone("gnn", graph.x.shape[1], graph.edge_attr.shape[1], {**options, "residual": True})
     results = []
     for batch in (graph, replace(graph, complete_team=None)):

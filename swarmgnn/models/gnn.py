@@ -93,19 +93,23 @@ def _conv(config: GNNConfig, in_dim: int, out_dim: int, edge_dim: int) -> nn.Mod
     )
 
 
-def dense_gat(conv: GATConv, x: Tensor, self_loops: bool) -> Tensor:
-    """`conv` (a PyG `GATConv` without edge features) on complete graphs, with its own weights:
-    `x [B, n, F]` -> `[B, n, C]` (`[B, n, H * C]` with `concat`), robot i attending to every robot j
-    of its environment (and itself with `self_loops`). The same values as `conv(x, edges)` on the
-    complete graph's edge list, to float rounding, from per-environment `[B, H, n, n]` attention
-    and one batched matmul instead of gathers and scatters over the edges."""
+def dense_gat(conv: GATConv, x: Tensor, self_loops: bool, edge_scores: Tensor | None = None) -> Tensor:
+    """`conv` (a PyG `GATConv`) on complete graphs, with its own weights: `x [B, n, F]` -> `[B, n, C]`
+    (`[B, n, H * C]` with `concat`), robot i attending to every robot j of its environment (and
+    itself with `self_loops`); `edge_scores [B, H, n, n]` are the edge features' attention terms
+    (`dense_edge_scores`), None without edge features. The same values as `conv` on the complete
+    graph's edge list, to float rounding, from per-environment `[B, H, n, n]` attention and one
+    batched matmul instead of gathers and scatters over the edges."""
     b, n, _ = x.shape
     heads, width = conv.heads, conv.out_channels
     res = conv.res(x) if conv.res is not None else None
     h = conv.lin(x).view(b, n, heads, width)
     src = (h * conv.att_src).sum(dim=-1).transpose(1, 2)  # [B, H, n]
     dst = (h * conv.att_dst).sum(dim=-1).transpose(1, 2)
-    scores = nn.functional.leaky_relu(dst.unsqueeze(-1) + src.unsqueeze(-2), conv.negative_slope)  # [B, H, i, j]
+    scores = dst.unsqueeze(-1) + src.unsqueeze(-2)  # [B, H, i, j]: j's message to i
+    if edge_scores is not None:
+        scores = scores + edge_scores
+    scores = nn.functional.leaky_relu(scores, conv.negative_slope)
     if not self_loops:
         scores = scores.masked_fill(torch.eye(n, dtype=torch.bool, device=x.device), float("-inf"))
     weights = nn.functional.dropout(softmax_few(scores), p=conv.dropout, training=conv.training)
@@ -116,6 +120,19 @@ def dense_gat(conv: GATConv, x: Tensor, self_loops: bool) -> Tensor:
     if conv.bias is not None:
         out = out + conv.bias
     return out
+
+
+def dense_edge_scores(conv: GATConv, edge_index: Tensor, edge_attr: Tensor, num_nodes: int, n: int) -> Tensor:
+    """The edge features' attention terms of `conv` on a batch of complete teams of `n` robots
+    (`num_nodes` in all), placed densely: `[B, H, n, n]`, entry (i, j) from edge j -> i of
+    `edge_index [2, E]` (every ordered pair of an environment, and the self loops when the stack
+    adds them; an absent pair gets 0, and the caller masks it)."""
+    heads = conv.heads
+    terms = (conv.lin_edge(edge_attr).view(-1, heads, conv.out_channels) * conv.att_edge).sum(dim=-1)  # [E, H]
+    src, dst = edge_index
+    position = dst * n + (src - torch.div(dst, n, rounding_mode="floor") * n)  # (env * n + i) * n + j
+    dense = terms.new_zeros(num_nodes * n, heads).index_put((position,), terms)
+    return dense.view(num_nodes // n, n, n, heads).permute(0, 3, 1, 2)
 
 
 class GNNBackbone(nn.Module):
@@ -131,8 +148,9 @@ class GNNBackbone(nn.Module):
     one `Linear(D, 1)` per layer), `skips` (gcn with `residual`: one `Linear` per layer),
     `head` (the MLP).
 
-    On a batch of complete teams (`graph.complete_team`), `gat` without edge features runs as
-    `dense_gat` per environment: the same layer and weights, fewer and cheaper kernels.
+    On a batch of complete teams (`graph.complete_team`), `gat` runs as `dense_gat` per
+    environment (edge features through `dense_edge_scores`): the same layer and weights, fewer
+    and cheaper kernels.
     """
 
     def __init__(self, node_dim: int, edge_dim: int, config: GNNConfig) -> None:
@@ -156,20 +174,25 @@ class GNNBackbone(nn.Module):
         self.out_dim = config.head[-1] if config.head else config.hidden[-1]
         self._edge_attr = config.edge_features and config.conv in ATTENTION
         self._add_loops = config.self_loops and config.conv in ("gat", "gatv2")
-        self._dense_gat = config.conv == "gat" and not self._edge_attr
+        self._dense_gat = config.conv == "gat"
 
     def forward(self, graph: GraphBatch) -> Tensor:
         n = graph.complete_team
-        if self._dense_gat and n is not None and (self._add_loops or n > 1):
-            h = graph.x.view(-1, n, graph.x.shape[-1])
-            for conv in self.convs:
-                h = self.nonlinearity(dense_gat(conv, h, self._add_loops))
-            return self.head(h.reshape(graph.num_nodes, -1))
+        dense = self._dense_gat and n is not None and (self._add_loops or n > 1)
         h, edge_index = graph.x, graph.edge_index
         edge_attr = graph.edge_attr if self._edge_attr else None
-        if self._add_loops:
+        if self._add_loops and (edge_attr is not None or not dense):  # the dense kernel adds its own loops
             edge_index, edge_attr = remove_self_loops(edge_index, edge_attr)
             edge_index, edge_attr = add_self_loops(edge_index, edge_attr, fill_value="mean", num_nodes=graph.num_nodes)
+        if dense:
+            assert n is not None
+            h = h.view(-1, n, h.shape[-1])
+            for conv in self.convs:
+                scores = None
+                if edge_attr is not None:
+                    scores = dense_edge_scores(conv, edge_index, edge_attr, graph.num_nodes, n)
+                h = self.nonlinearity(dense_gat(conv, h, self._add_loops, scores))
+            return self.head(h.reshape(graph.num_nodes, -1))
         for layer, conv in enumerate(self.convs):
             if self._edge_attr:
                 out = conv(h, edge_index, edge_attr=edge_attr)
