@@ -46,11 +46,12 @@ MINIBATCH = 800  # frames (env-steps of all robots) per gradient step
 MAX_STEPS = 100
 GAT_WIDTH = 64
 # MAPPO's critic as BenchMARL's, one value per environment from the whole team, but permutation invariant and
-# team-size agnostic (a DeepSets critic): Linear(8, 64) + tanh per robot, the team's mean, then the 256 x 256 MLP
-# once per environment: Linear(64, 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1). BenchMARL: Linear(4 x 6,
-# 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1) on the concatenated observations.
+# team-size agnostic (a DeepSets critic): Linear(8, 24) + tanh per robot, the team's mean, then the 256 x 256 MLP
+# once per environment: Linear(24, 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1). BenchMARL: Linear(4 x 6,
+# 256) + tanh + Linear(256, 256) + tanh + Linear(256, 1) on the concatenated observations. The per-robot width 24 is
+# the width of BenchMARL's concatenated input, so both 256 x 256 MLPs read 24 numbers per environment.
 TEAM_CRITIC: dict[str, Any] = {
-    "critic": {"backbone": "mlp", "hidden": [64], "activation": "tanh"},
+    "critic": {"backbone": "mlp", "hidden": [24], "activation": "tanh"},
     "critic_mode": "mappo_team",
     "value_hidden": [256, 256],
 }
@@ -84,8 +85,8 @@ LABELS = {"mlp": "MLP, MAPPO", "gat": "GAT, MAPPO", "mlp-ippo": "MLP, IPPO"}
 DESCRIPTIONS = {
     "mlp": {
         "swarmgnn": "actor `{backbone: mlp, hidden: [256, 256], activation: tanh}` + Linear(256, 9) logits; critic "
-        "`critic_mode: mappo_team` with its own `{backbone: mlp, hidden: [64], activation: tanh}` per robot, the "
-        "team's mean embedding, then `value_hidden: [256, 256]` (Linear(64, 256) + tanh + Linear(256, 256) + tanh + "
+        "`critic_mode: mappo_team` with its own `{backbone: mlp, hidden: [24], activation: tanh}` per robot, the "
+        "team's mean embedding, then `value_hidden: [256, 256]` (Linear(24, 256) + tanh + Linear(256, 256) + tanh + "
         "Linear(256, 1)) once per environment: one value for the team",
         "benchmarl": "actor `MlpConfig(num_cells=[256, 256], activation_class=Tanh)` (shared by the robots) -> 9 "
         "logits; critic the same `MlpConfig`, centralised (`share_param_critic`: one value per environment from "
@@ -676,11 +677,12 @@ WORK_NOTE = [
     "**The work each side does.** Both MAPPO critics give the team one value per environment. BenchMARL's "
     "(`share_param_critic`) is an MLP on the 4 robots' concatenated observations (800 rows per minibatch of 800 "
     "frames); swarmgnn's (`critic_mode: mappo_team`) is a DeepSets critic: each robot's features through one "
-    "64-wide layer (3,200 rows), the team's mean, then the 256 x 256 MLP once per environment (800 rows), so it "
-    "does not depend on the team's size or order. Per frame the critics' forward pass is about 84,000 multiply-adds "
-    "for swarmgnn against 72,000 for BenchMARL; per robot and frame, actor and critic together about 91,000 against "
-    "87,000 with the MLP actor, and about 27,000 against 24,000 with the GAT actor. The IPPO rows give both sides a "
-    "critic per robot on the robot's own features.",
+    "24-wide layer (3,200 rows; 24 = the width of BenchMARL's concatenated input, 4 robots x 6), the team's mean, "
+    "then the 256 x 256 MLP once per environment (800 rows), so it does not depend on the team's size or order. "
+    "Per frame the critics' forward pass is about 72,700 multiply-adds for swarmgnn against 71,900 for BenchMARL; "
+    "per robot and frame, actor and critic together about 88,000 against 87,400 with the MLP actor (swarmgnn's "
+    "robots have 8 features, BenchMARL's 6), and about 23,500 against 23,300 with the GAT actor. The IPPO rows give "
+    "both sides a critic per robot on the robot's own features.",
     "",
     "**Where swarmgnn's time goes.** The MLP rows are the same matrix products on both sides (profiled: matmuls "
     "and tanh's backward are about 80% of swarmgnn's update at B = 256, near this core's single-thread GEMM peak), "
