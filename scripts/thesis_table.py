@@ -1,0 +1,73 @@
+"""The thesis's team-size table from the thesis sweeps (sweeps/thesis_*.yaml): for each task, the
+policies trained at 5, 9 and 12 robots evaluated at their own size, beside the 5-robot policies
+run zero-shot at 9, 12 and 50, as normalized return (idle 0, goal-seeking 1), mean ± 95% CI over
+the seeds and the lowest seed.
+
+Usage: .venv/bin/python scripts/thesis_table.py [runs/sweeps] > table.md
+(after `swarmgnn sweep sweeps/thesis_TASK.yaml` for T1, T2, T3 and T3 randomized)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from swarmgnn.experiment.stats import mean_ci
+
+TASKS = {
+    "thesis_t1": "T1 go to position",
+    "thesis_t2": "T2 flocking",
+    "thesis_t3": "T3 obstacle avoidance",
+    "thesis_t3rand": "T3 randomized goal + obstacle",
+}
+SIZES = ("5", "9", "12", "50")
+
+
+def cell(values: list[float]) -> str:
+    if not values:
+        return "-"
+    stats = mean_ci(values)
+    return f"{stats['mean']:.3f} ± {stats['ci95']:.3f} ({min(values):.3f}, {len(values)})"
+
+
+def main(root: Path) -> None:
+    lines = [
+        "| task | trained with | " + " | ".join(f"at {n}" for n in SIZES) + " |",
+        "|" + "---|" * (2 + len(SIZES)),
+    ]
+    baselines = []
+    for name, label in TASKS.items():
+        path = root / name / "sweep.json"
+        if not path.is_file():
+            lines.append(f"| {label} | not run yet |" + " |" * len(SIZES))
+            continue
+        trials = json.loads(path.read_text())["trials"]
+        for trained in (5, 9, 12):
+            members = [t for t in trials if t["varied"]["task.n_agents"] == trained and t["eval_normalized_return"]]
+            cells = []
+            for n in SIZES:
+                values = [t["eval_normalized_return"][n]["trained"] for t in members if n in t["eval_normalized_return"]]
+                text = cell([v for v in values if v is not None])
+                cells.append(f"**{text}**" if n == str(trained) and values else text)
+            done = sum(t["status"] == "finished" for t in trials if t["varied"]["task.n_agents"] == trained)
+            lines.append(f"| {label} | {trained} ({done} of 3 seeds finished) | " + " | ".join(cells) + " |")
+        evaluated = [t for t in trials if t["eval_normalized_return"]]
+        for policy in ("random", "obstacle_avoiding"):
+            cells = []
+            for n in SIZES:
+                values = [t["eval_normalized_return"][n][policy] for t in evaluated if n in t["eval_normalized_return"]]
+                values = [v for v in values if v is not None and policy in t["eval_normalized_return"][n]]
+                cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
+            if any(c != "-" for c in cells):
+                baselines.append(f"| {label} | {policy} | " + " | ".join(cells) + " |")
+    print("\n".join(lines))
+    if baselines:
+        print("\nBaselines on the same episodes (normalized; idle 0 and goal-seeking 1 by definition):\n")
+        print("| task | policy | " + " | ".join(f"at {n}" for n in SIZES) + " |")
+        print("|" + "---|" * (2 + len(SIZES)))
+        print("\n".join(baselines))
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("runs/sweeps"))
