@@ -1,0 +1,174 @@
+"""A batched rasterizer for `Scene`s: robot-centred crops for image observations, full views for videos.
+
+Images are world-aligned RGB, float32 in [0, 1], `[..., 3, H, W]`. Row 0 is the top of the
+view (the largest y) and rows go down in world y; column 0 is the left (the smallest x). Pixel
+(i, j) of a view whose top-left corner is (x0, y1) and whose pixels are `sx` wide and `sy` high
+has its centre at
+
+    x = x0 + (j + 0.5) * sx,        y = y1 - (i + 0.5) * sy,
+
+computed in the scene's dtype in that order, and a pixel shows the topmost visible shape whose
+test (`Circles`, `Boxes`) its centre passes, else the background.
+
+All M images (B x N crops, or B views) are drawn at once, layer by layer, with no Python loop
+over robots or environments. For each layer the (image, shape) pairs whose bounding boxes reach
+the image are found first, and only those pairs are tested pixel by pixel: `[P, H, W]` tests,
+split into passes of at most `max(max_elements, H * W)` pixel entries (`max_elements` =
+`MAX_ELEMENTS` = 2^20 by default, 4 MiB per float32 temporary), so memory stays bounded however
+many shapes overlap. Per pixel the id of the topmost shape so far is kept (`[M, H * W]` int16,
+the largest id wins: `index_reduce_` with `amax`), then the colours are looked up once. Beyond
+the passes, memory is proportional to the result `[M, 3, H, W]` float32: the ids as int16 and as
+int64 for the lookup, 10 bytes per pixel against the result's 12.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import torch
+from torch import Tensor
+
+from swarmgnn.core.errors import ConfigError
+from swarmgnn.sensors.scene import Circles, Layer, Scene
+
+MAX_ELEMENTS = 1 << 20
+
+
+def _shape_extent(layer: Layer, dtype: torch.dtype) -> Tensor:
+    """[B, K, 2]: the half width and half height of each shape's bounding box; -1 for an
+    invisible shape, so that no image overlaps it."""
+    half = layer.radius[:, :, None].expand(-1, -1, 2) if isinstance(layer, Circles) else layer.half_size
+    return torch.where(layer.visible[:, :, None], half.to(dtype), -1.0)
+
+
+def _overlapping(layer: Layer, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float]) -> tuple[Tensor, Tensor]:
+    """The (image, shape) pairs whose bounding boxes reach within one pixel (`pitch`: its width
+    and height) of the image's pixel centres: (image [P], shape [P]) long, sorted by image, then
+    shape. Every pixel centre inside a visible shape is in a pair's image; only pairs are tested
+    per pixel."""
+    dtype = x.dtype
+    centre = layer.centre[env].to(dtype)  # [M, K, 2]
+    half = _shape_extent(layer, dtype)[env]  # [M, K, 2]
+    low = torch.stack([x[:, 0], y[:, -1]], dim=1)  # [M, 2]: the lowest pixel centres
+    high = torch.stack([x[:, -1], y[:, 0]], dim=1)
+    # One pixel of slack, so that rounding in these bounds drops no pixel the exact test takes.
+    slack = torch.tensor(pitch, dtype=dtype, device=x.device)
+    reach = half + slack
+    near = (half >= 0) & (centre - reach <= high[:, None, :]) & (centre + reach >= low[:, None, :])
+    pairs = near.all(dim=2).nonzero()
+    return pairs[:, 0], pairs[:, 1]
+
+
+def _pair_inside(layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor, shape: Tensor) -> Tensor:
+    """[P, H, W] bool: which pixel centres of image `image[p]` lie inside shape `shape[p]` of
+    `layer`; pixel columns at `x` [M, W], rows at `y` [M, H] of the M images of environments `env`."""
+    dtype = x.dtype
+    scene_env = env[image]
+    centre = layer.centre[scene_env, shape].to(dtype)  # [P, 2]
+    dx = x[image] - centre[:, 0, None]  # [P, W]
+    dy = y[image] - centre[:, 1, None]  # [P, H]
+    if isinstance(layer, Circles):
+        r2 = layer.radius[scene_env, shape].to(dtype).square()
+        return (dy.square()[:, :, None] + dx.square()[:, None, :]) <= r2[:, None, None]
+    half = layer.half_size[scene_env, shape].to(dtype)  # [P, 2]
+    in_x = dx.abs() <= half[:, 0, None]
+    in_y = dy.abs() <= half[:, 1, None]
+    return in_y[:, :, None] & in_x[:, None, :]
+
+
+def _top_shape(
+    scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], pairs_per_pass: int
+) -> Tensor:
+    """[M, H * W] long: per pixel 0 (background) or 1 + the drawing-order index of the topmost
+    visible shape covering it, for M images of environments `env` [M] with pixel columns
+    centred at `x` [M, W] and rows at `y` [M, H]."""
+    m, h, w = env.shape[0], y.shape[1], x.shape[1]
+    index_dtype = torch.int16 if scene.shape_count() < torch.iinfo(torch.int16).max else torch.int32
+    top = torch.zeros(m, h * w, dtype=index_dtype, device=x.device)
+    first = 1
+    for layer in scene.layers:
+        images, shapes = _overlapping(layer, env, x, y, pitch)
+        for start in range(0, images.shape[0], pairs_per_pass):
+            part = slice(start, start + pairs_per_pass)
+            inside = _pair_inside(layer, env, x, y, images[part], shapes[part]).view(-1, h * w)
+            ids = (shapes[part] + first).to(index_dtype)
+            # Later shapes have larger ids, so the largest id covering a pixel is the topmost.
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="index_reduce", category=UserWarning)
+                top.index_reduce_(0, images[part], inside.to(index_dtype) * ids[:, None], "amax")
+        first += layer.shape_count()
+    return top.long()
+
+
+def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], max_elements: int) -> Tensor:
+    """[M, 3, H, W] float32: M images, image m of environment `env[m]` with pixel columns
+    centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width, height) apart; the
+    (image, shape) pairs tested in passes of at most `max(max_elements, H * W)` pixel entries."""
+    if max_elements < 1:
+        raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
+    m, h, w = env.shape[0], y.shape[1], x.shape[1]
+    top = _top_shape(scene, env, x, y, pitch, max(1, max_elements // (h * w)))  # [M, H * W]
+    palette = scene.palette().transpose(1, 2)[env]  # [M, 3, 1 + shapes]
+    return torch.gather(palette, 2, top[:, None, :].expand(-1, 3, -1)).view(m, 3, h, w)
+
+
+def _pixel_offsets(width: float, pixels: int, dtype: torch.dtype, device: torch.device) -> Tensor:
+    """[pixels]: (j + 0.5) * (width / pixels), the pixel centres' distance from the view's edge."""
+    step = width / pixels
+    return (torch.arange(pixels, dtype=dtype, device=device) + 0.5) * step
+
+
+def robot_crops(
+    scene: Scene, centres: Tensor, fov: float, size: int = 64, *, max_elements: int = MAX_ELEMENTS
+) -> Tensor:
+    """Square world-aligned crops of `scene`, one centred on each robot.
+
+    centres [B, N, 2]: the robots' positions; `fov`: the world width (and height) a crop covers;
+    `size`: its pixels per side. Returns [B, N, 3, size, size] float32 in [0, 1]: crop (b, n)
+    shows environment b with pixel (0, 0) at world (-fov/2, +fov/2) from robot n, so pixel
+    (i, j) has its centre at x = (cx - fov/2) + (j + 0.5) * fov / size and
+    y = (cy + fov/2) - (i + 0.5) * fov / size for the robot at (cx, cy). Computed in the scene's
+    dtype; `max_elements` bounds the temporaries (module docstring).
+    """
+    if centres.dim() != 3 or centres.shape[-1] != 2 or centres.shape[0] != scene.batch_size:
+        raise ConfigError("centres", f"expected shape [{scene.batch_size}, N, 2], got {list(centres.shape)}")
+    if not fov > 0:
+        raise ConfigError("fov", f"must be a world width > 0, got {fov}")
+    if size < 1:
+        raise ConfigError("size", f"must be an integer >= 1, got {size}")
+    b, n, _ = centres.shape
+    dtype, device = scene.dtype, scene.device
+    flat = centres.reshape(b * n, 2).to(dtype)
+    env = torch.arange(b, device=device).repeat_interleave(n)  # [B * N]
+    offsets = _pixel_offsets(fov, size, dtype, device)  # [size]
+    left = flat[:, 0, None] - fov / 2
+    top = flat[:, 1, None] + fov / 2
+    x = left + offsets  # [B * N, size]
+    y = top - offsets  # [B * N, size]
+    return _draw(scene, env, x, y, (fov / size, fov / size), max_elements).view(b, n, 3, size, size)
+
+
+def render_scene(
+    scene: Scene,
+    size: int | tuple[int, int],
+    extent: tuple[float, float, float, float],
+    *,
+    max_elements: int = MAX_ELEMENTS,
+) -> Tensor:
+    """The whole view `extent` = (x_min, x_max, y_min, y_max) of every environment, for videos.
+
+    `size`: pixels per side, or (H, W). Returns [B, 3, H, W] float32 in [0, 1], row 0 at
+    y_max and column 0 at x_min: pixel (i, j) has its centre at
+    x = x_min + (j + 0.5) * (x_max - x_min) / W and y = y_max - (i + 0.5) * (y_max - y_min) / H.
+    """
+    h, w = (size, size) if isinstance(size, int) else size
+    if h < 1 or w < 1:
+        raise ConfigError("size", f"must be integers >= 1, got {size}")
+    x_min, x_max, y_min, y_max = extent
+    if not (x_max > x_min and y_max > y_min):
+        raise ConfigError("extent", f"expected (x_min, x_max, y_min, y_max) with max > min, got {extent}")
+    b, dtype, device = scene.batch_size, scene.dtype, scene.device
+    x = (x_min + _pixel_offsets(x_max - x_min, w, dtype, device)).expand(b, w)
+    y = (y_max - _pixel_offsets(y_max - y_min, h, dtype, device)).expand(b, h)
+    pitch = ((x_max - x_min) / w, (y_max - y_min) / h)
+    return _draw(scene, torch.arange(b, device=device), x, y, pitch, max_elements)
