@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 from swarmgnn.cli import app
 from swarmgnn.experiment.layout import RunLayout
 from swarmgnn.experiment.stats import mean_ci
-from swarmgnn.sweep.spec import SweepSpec, expand
+from swarmgnn.sweep.spec import SweepSpec, expand, load_sweep
 
 TINY = copy.deepcopy(TINY_DQN)
 TINY["train"] = {"total_transitions": 160, "log_every": 40, "checkpoint_every": 80}
@@ -134,6 +134,24 @@ def test_second_invocation_skips_finished_trials_and_resumes_killed_ones(swept):
     assert statuses == ["failed"] * 4 + ["finished"] * 4
 
 
+@pytest.mark.slow
+def test_a_per_value_budget_keeps_the_trials_and_resumes_only_them(swept, tmp_path):
+    path, out, _ = swept
+    sweep = copy.deepcopy(SWEEP)
+    sweep["per_value"] = {"learner.options.lr": {1e-3: {"train.total_transitions": 320}}}
+    longer = tmp_path / "tiny.yaml"  # the same name: the same sweep, trial folders and ids
+    longer.write_text(yaml.safe_dump(sweep, sort_keys=False))
+    plan = load_sweep(longer, out)
+    assert [t.name for t in plan.trials] == [t.name for t in load_sweep(path, out).trials]
+    assert {t.config.train.total_transitions for t in plan.trials if t.varied["learner.options.lr"] == 1e-3} == {320}
+    assert {t.config.train.total_transitions for t in plan.trials if t.varied["learner.options.lr"] != 1e-3} == {160}
+    listed = invoke("sweep", longer, "--out", out, "--dry-run")
+    assert listed.exit_code == 0, listed.output
+    finished = [t for t in _summary(out)["trials"] if t["status"] == "finished"]
+    grown = sum(t["varied"]["learner.options.lr"] == 1e-3 for t in finished)
+    assert listed.output.count("resumable") == grown and listed.output.count("finished") == len(finished) - grown
+
+
 def test_dry_run_lists_the_trials_and_writes_nothing(tmp_path):
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(SWEEP, sort_keys=False))
@@ -175,6 +193,16 @@ def _with(changes):
         ({"base": None}, ["base: is required"]),
         ({"base": "missing.yaml"}, ["base: no such file"]),
         ({"grids": {}}, ["grids: unknown key", "allowed:"]),
+        ({"per_value": {"learner.options.gamma": {0.9: {}}}}, ["per_value.learner.options.gamma: is not a grid key"]),
+        ({"per_value": {"learner.options.lr": {0.1: {}}}}, ["per_value.learner.options.lr.0.1: is not one of"]),
+        (
+            {"per_value": {"learner.options.lr": {1e-3: {"learner.options.lr": 0.1}}}},
+            ["per_value.learner.options.lr.0.001.learner.options.lr: is varied"],
+        ),
+        (
+            {"per_value": {"learner.options.lr": {1e-3: {"train.total_transitions": 0}}}},
+            ["per_value.learner.options.lr.0.001.train.total_transitions: must be"],
+        ),
         ({"metric": "eval/normalized_return"}, ["metric: eval/normalized_return needs an eval: section"]),
         ({"metric": "eval/nope", "eval": {}}, ["metric: unknown evaluation metric 'eval/nope'", "allowed:"]),
         ({"eval": {"experts": ["nobody"]}}, ["eval.experts: unknown 'nobody'", "allowed:"]),

@@ -5,6 +5,8 @@
     overrides: {train.total_transitions: 40000}   # set in every trial
     grid:                                         # every combination
       learner.options.lr: [1.0e-3, 3.0e-4]
+    per_value:                                    # overrides for the trials with one grid value
+      learner.options.lr: {1.0e-3: {train.total_transitions: 80000}}
     sample:                                       # `samples` draws, each crossed with the grid
       learner.options.gamma: {uniform: [0.95, 0.999]}
     samples: 4
@@ -53,6 +55,9 @@ class SweepSpec(Config):
     base: str | dict | None = setting(None, "the base config: a YAML path relative to the sweep file, or a mapping")
     overrides: dict = setting({}, "key.path: value, set in every trial")
     grid: dict = setting({}, "key.path: [values]; every combination is a configuration")
+    per_value: dict = setting(
+        {}, "grid key: {value: {key.path: value}}: overrides for the trials whose grid key has that value"
+    )
     sample: dict = setting({}, "key.path: {choice: [values]}, {uniform: [low, high]} or {loguniform: [low, high]}")
     samples: int = setting(1, "draws of the sampled keys, each crossed with the grid", ge=1, le=10_000)
     sample_seed: int = setting(0, "seed of the draws (the same seed draws the same values)", ge=0, le=2**32 - 1)
@@ -78,6 +83,8 @@ class SweepSpec(Config):
                 raise ConfigError(f"grid.{key}", f"expected a non-empty list of values, got {values!r}")
         for key, dist in self.sample.items():
             _check_distribution(f"sample.{key}", dist)
+        for key, by_value in self.per_value.items():
+            _check_per_value(key, by_value, self)
         for key in self.grid.keys() & self.sample.keys():
             raise ConfigError(f"sample.{key}", "is in grid too; allowed: each key in one of grid and sample")
         for key in (self.grid.keys() | self.sample.keys()) & self.overrides.keys():
@@ -147,7 +154,13 @@ def load_sweep(path: Path, out: Path | None = None) -> Sweep:
     for varied in expand(spec):
         config_id = _config_id(varied)
         for seed in spec.seeds:
-            values = {**spec.overrides, **varied, "name": f"{name}-{config_id}", "seed": seed}
+            values = {
+                **spec.overrides,
+                **_per_value(spec, varied),
+                **varied,
+                "name": f"{name}-{config_id}",
+                "seed": seed,
+            }
             config = _trial_config(base, values, spec)
             trials.append(Trial(config_id, varied, seed, config, folder / "trials" / f"{config_id}-seed{seed}"))
     return Sweep(spec, name, folder, trials)
@@ -164,6 +177,17 @@ def expand(spec: SweepSpec) -> list[dict[str, Any]]:
     configs = [{**combo, **draw} for draw in draws for combo in combos]
     unique = {_config_id(c): c for c in configs}  # a draw can repeat a choice
     return list(unique.values())
+
+
+def _per_value(spec: SweepSpec, varied: Mapping[str, Any]) -> dict[str, Any]:
+    """The `per_value` overrides of a configuration: those listed under its value of each grid key.
+    They are not part of its id, so a per-value budget can grow and the trials resume."""
+    values: dict[str, Any] = {}
+    for key, by_value in spec.per_value.items():
+        for value, overrides in by_value.items():
+            if value == varied[key]:
+                values.update(overrides)
+    return values
 
 
 def _draw(rng: random.Random, dist: Mapping[str, Any]) -> Any:
@@ -218,6 +242,11 @@ def _source(field: str, spec: SweepSpec) -> str:
         for key in getattr(spec, section):
             if field == key or field.startswith(f"{key}.") or key.startswith(f"{field}."):
                 return f"{section}.{key}"
+    for grid_key, by_value in spec.per_value.items():
+        for value, overrides in by_value.items():
+            for key in overrides:
+                if field == key or field.startswith(f"{key}.") or key.startswith(f"{field}."):
+                    return f"per_value.{grid_key}.{value}.{key}"
     return f"base.{field}"
 
 
@@ -242,6 +271,25 @@ def _check_key(field: str, key: Any) -> None:
         raise ConfigError(field, "expected a dotted key path such as learner.options.lr")
     if key in _SWEEP_KEYS:
         raise ConfigError(field, "is set by the sweep; allowed: seeds: [...] for the seeds, name: for the name")
+
+
+def _check_per_value(key: str, by_value: Any, spec: SweepSpec) -> None:
+    field = f"per_value.{key}"
+    if key not in spec.grid:
+        allowed = ", ".join(spec.grid) or "none (the grid is empty)"
+        raise ConfigError(field, f"is not a grid key; allowed: {allowed}")
+    if not isinstance(by_value, Mapping):
+        raise ConfigError(field, f"expected a mapping of grid values to overrides, got {by_value!r}")
+    varied = spec.grid.keys() | spec.sample.keys()
+    for value, overrides in by_value.items():
+        if value not in spec.grid[key]:
+            raise ConfigError(f"{field}.{value}", f"is not one of the grid's values {spec.grid[key]}")
+        if not isinstance(overrides, Mapping):
+            raise ConfigError(f"{field}.{value}", f"expected a mapping of key.path: value, got {overrides!r}")
+        for inner in overrides:
+            _check_key(f"{field}.{value}.{inner}", inner)
+            if inner in varied:
+                raise ConfigError(f"{field}.{value}.{inner}", "is varied (grid or sample); allowed: a key not varied")
 
 
 def _check_distribution(field: str, dist: Any) -> None:
