@@ -31,7 +31,7 @@ from torch import Tensor
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.sensors.scene import Circles, Layer, Scene
 
-MAX_ELEMENTS = 1 << 20
+MAX_ELEMENTS = 1 << 18
 
 
 def _shape_extent(layer: Layer, dtype: torch.dtype) -> Tensor:
@@ -59,9 +59,10 @@ def _overlapping(layer: Layer, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[f
     return pairs[:, 0], pairs[:, 1]
 
 
-def _pair_inside(layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor, shape: Tensor) -> Tensor:
-    """[P, H, W] bool: which pixel centres of image `image[p]` lie inside shape `shape[p]` of
-    `layer`; pixel columns at `x` [M, W], rows at `y` [M, H] of the M images of environments `env`."""
+def _pair_ids(layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor, shape: Tensor, ids: Tensor) -> Tensor:
+    """[P, H, W]: `ids[p]` where a pixel centre of image `image[p]` lies inside shape `shape[p]`
+    of `layer`, else 0; pixel columns at `x` [M, W], rows at `y` [M, H] of the M images of
+    environments `env`."""
     dtype = x.dtype
     scene_env = env[image]
     centre = layer.centre[scene_env, shape].to(dtype)  # [P, 2]
@@ -69,47 +70,50 @@ def _pair_inside(layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor,
     dy = y[image] - centre[:, 1, None]  # [P, H]
     if isinstance(layer, Circles):
         r2 = layer.radius[scene_env, shape].to(dtype).square()
-        return (dy.square()[:, :, None] + dx.square()[:, None, :]) <= r2[:, None, None]
+        inside = (dy.square()[:, :, None] + dx.square()[:, None, :]) <= r2[:, None, None]
+        return torch.where(inside, ids[:, None, None], 0)
     half = layer.half_size[scene_env, shape].to(dtype)  # [P, 2]
     in_x = dx.abs() <= half[:, 0, None]
-    in_y = dy.abs() <= half[:, 1, None]
-    return in_y[:, :, None] & in_x[:, None, :]
-
-
-def _top_shape(
-    scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], pairs_per_pass: int
-) -> Tensor:
-    """[M, H * W] long: per pixel 0 (background) or 1 + the drawing-order index of the topmost
-    visible shape covering it, for M images of environments `env` [M] with pixel columns
-    centred at `x` [M, W] and rows at `y` [M, H]."""
-    m, h, w = env.shape[0], y.shape[1], x.shape[1]
-    index_dtype = torch.int16 if scene.shape_count() < torch.iinfo(torch.int16).max else torch.int32
-    top = torch.zeros(m, h * w, dtype=index_dtype, device=x.device)
-    first = 1
-    for layer in scene.layers:
-        images, shapes = _overlapping(layer, env, x, y, pitch)
-        for start in range(0, images.shape[0], pairs_per_pass):
-            part = slice(start, start + pairs_per_pass)
-            inside = _pair_inside(layer, env, x, y, images[part], shapes[part]).view(-1, h * w)
-            ids = (shapes[part] + first).to(index_dtype)
-            # Later shapes have larger ids, so the largest id covering a pixel is the topmost.
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="index_reduce", category=UserWarning)
-                top.index_reduce_(0, images[part], inside.to(index_dtype) * ids[:, None], "amax")
-        first += layer.shape_count()
-    return top.long()
+    rows = (dy.abs() <= half[:, 1, None]).to(ids.dtype) * ids[:, None]  # [P, H]: the id in rows inside
+    return rows[:, :, None] * in_x[:, None, :]
 
 
 def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], max_elements: int) -> Tensor:
     """[M, 3, H, W] float32: M images, image m of environment `env[m]` with pixel columns
-    centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width, height) apart; the
-    (image, shape) pairs tested in passes of at most `max(max_elements, H * W)` pixel entries."""
+    centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width, height) apart.
+
+    Drawn in chunks of `max(1, max_elements // (H * W))` images, and within a chunk the
+    (image, shape) pairs of each layer tested in passes of as many pairs. Per pixel the chunk
+    keeps 0 (background) or 1 + the drawing-order index of the topmost shape found so far (the
+    largest wins, as later shapes have larger ones), then looks its colour up."""
     if max_elements < 1:
         raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
     m, h, w = env.shape[0], y.shape[1], x.shape[1]
-    top = _top_shape(scene, env, x, y, pitch, max(1, max_elements // (h * w)))  # [M, H * W]
-    palette = scene.palette().transpose(1, 2)[env]  # [M, 3, 1 + shapes]
-    return torch.gather(palette, 2, top[:, None, :].expand(-1, 3, -1)).view(m, 3, h, w)
+    step = max(1, max_elements // (h * w))  # images per chunk and pairs per pass
+    index_dtype = torch.int16 if scene.shape_count() < torch.iinfo(torch.int16).max else torch.int32
+    chunk_starts = torch.arange(0, m + step, step, device=x.device).clamp_(max=m)
+    layers = []  # per layer: its pairs, their ids and where each chunk's pairs start
+    first = 1
+    for layer in scene.layers:
+        images, shapes = _overlapping(layer, env, x, y, pitch)
+        ids = (shapes + first).to(index_dtype)
+        layers.append((layer, images, shapes, ids, torch.searchsorted(images, chunk_starts).tolist()))
+        first += layer.shape_count()
+    palette = scene.palette().transpose(1, 2)  # [B, 3, 1 + shapes]
+    out = torch.empty(m, 3, h * w, dtype=torch.float32, device=x.device)
+    for c, start in enumerate(range(0, m, step)):
+        stop = min(m, start + step)
+        top = torch.zeros(stop - start, h * w, dtype=index_dtype, device=x.device)
+        for layer, images, shapes, ids, bounds in layers:
+            for low in range(bounds[c], bounds[c + 1], step):
+                part = slice(low, min(bounds[c + 1], low + step))
+                found = _pair_ids(layer, env, x, y, images[part], shapes[part], ids[part]).view(-1, h * w)
+                with warnings.catch_warnings():  # index_reduce_ is marked beta
+                    warnings.filterwarnings("ignore", message="index_reduce", category=UserWarning)
+                    top.index_reduce_(0, images[part] - start, found, "amax")
+        index = top.long()[:, None, :].expand(-1, 3, -1)
+        torch.gather(palette[env[start:stop]], 2, index, out=out[start:stop])
+    return out.view(m, 3, h, w)
 
 
 def _pixel_offsets(width: float, pixels: int, dtype: torch.dtype, device: torch.device) -> Tensor:
