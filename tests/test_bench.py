@@ -28,6 +28,7 @@ TINY = {
     "graphs": {"repeats": 1, "single": (60,), "batched": ((2, 12),), "crossover": ((1, 50),)},
     "models": {"sizes": (10,), "depths": (1,), "overhead_sizes": (20,), "seconds": 0.0},
     "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,), "expert_sizes": ((2, 10),)},
+    "render": {"sizes": (2,), "seconds": 0.05},
 }
 PLOTS = {"graphs", "models"}
 
@@ -59,6 +60,7 @@ def _nested_keys(results: dict) -> dict[str, set[str]]:
         "graphs",
         "models",
         "flocking",
+        "render",
     ],
 )
 def test_tiny_run_has_the_full_runs_keys_and_writes_its_files(bench, tmp_path):
@@ -172,6 +174,7 @@ def test_int_list():
         (["graphs", "--repeats", "0"], "--repeats"),
         (["models", "--depths", "1,-2"], "--depths"),
         (["flocking", "--seconds", "-1"], "--seconds"),
+        (["render", "--sizes", "0"], "--sizes"),
         (["dqn", "--out", "results.md"], "--out"),
     ],
 )
@@ -190,3 +193,14 @@ def test_command_writes_the_files_and_names_itself(tmp_path, capsys):
     page = out.with_suffix(".md").read_text()
     assert f"swarmgnn bench {' '.join(args)} --threads 1 --out {out}" in page
     assert json.loads(out.read_text())["latency"][0]["N"] == 10
+
+
+def test_render_reference_crops_are_centred_on_their_robots():
+    from swarmgnn.bench import render
+
+    reference = render.VmasCrops(render.MATCHED_FRAME)
+    crops = reference.crops()
+    assert crops.shape == (render.N_ROBOTS, 3, render.SIZE, render.SIZE) and crops.dtype.name == "float32"
+    centre = crops[:, :, render.SIZE // 2 - 1 : render.SIZE // 2 + 1, render.SIZE // 2 - 1 : render.SIZE // 2 + 1]
+    # VMAS draws robots blue at half opacity: blue stays ahead of red over any background here.
+    assert (centre[:, 2] >= centre[:, 0] + 0.1).all()

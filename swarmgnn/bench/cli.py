@@ -205,3 +205,27 @@ def flocking(
     except SwarmgnnError as err:
         _fail(err)
     _run("flocking", quick, out, {"seconds": seconds}, **opts)
+
+
+@bench_app.command("render")
+def render(
+    quick: Quick = False,
+    out: Annotated[Path, _out("render")] = Path("docs/results/bench_render.json"),
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget per measured loop ({_default('render', 'seconds', ' s')})"),
+    ] = None,
+    sizes: Annotated[
+        str | None, typer.Option(help=f"numbers of environments B ({_default('render', 'sizes')})")
+    ] = None,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """Robot-centred 64 x 64 images/s of sensors.robot_crops at each B (3 robots) vs VMAS's env.render."""
+    try:
+        _check_out(out)
+        opts = settings("render", quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes"))
+        _at_least_one(threads, "--threads")
+    except SwarmgnnError as err:
+        _fail(err)
+    given = {"seconds": seconds, "sizes": sizes, "threads": threads}
+    _run("render", quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)

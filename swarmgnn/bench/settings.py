@@ -44,6 +44,7 @@ FULL: dict[str, dict[str, Any]] = {
         "aggregation_sizes": (100, 1_000, 5_000),
         "expert_sizes": ((64, 100), (1, 1_000), (16, 1_000), (1, 10_000), (1, 100_000)),
     },
+    "render": {"sizes": (64, 256), "seconds": 5.0},
 }
 
 QUICK: dict[str, dict[str, Any]] = {
@@ -62,6 +63,7 @@ QUICK: dict[str, dict[str, Any]] = {
         "aggregation_sizes": (100, 1_000),
         "expert_sizes": ((64, 100), (1, 1_000)),
     },
+    "render": {"sizes": (64, 256), "seconds": 0.5},
 }
 
 BENCHES = tuple(FULL)
