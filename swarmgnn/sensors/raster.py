@@ -10,15 +10,15 @@ has its centre at
 computed in the scene's dtype in that order, and a pixel shows the topmost visible shape whose
 test (`Circles`, `Boxes`) its centre passes, else the background.
 
-All M images (B x N crops, or B views) are drawn at once, layer by layer, with no Python loop
-over robots or environments. For each layer the (image, shape) pairs whose bounding boxes reach
-the image are found first, and only those pairs are tested pixel by pixel: `[P, H, W]` tests,
-split into passes of at most `max(max_elements, H * W)` pixel entries (`max_elements` =
-`MAX_ELEMENTS` = 2^20 by default, 4 MiB per float32 temporary), so memory stays bounded however
-many shapes overlap. Per pixel the id of the topmost shape so far is kept (`[M, H * W]` int16,
-the largest id wins: `index_reduce_` with `amax`), then the colours are looked up once. Beyond
-the passes, memory is proportional to the result `[M, 3, H, W]` float32: the ids as int16 and as
-int64 for the lookup, 10 bytes per pixel against the result's 12.
+The M images (B x N crops, or B views) are drawn with no Python loop over robots or
+environments. For each layer the (image, shape) pairs whose bounding boxes reach an image are
+found first, and only those pairs are tested pixel by pixel. Images are drawn in chunks of
+`max(1, max_elements // (H * W))` images, and each chunk's pairs of a layer are tested in passes
+of as many pairs (`max_elements` = `MAX_ELEMENTS` = 2^18 by default: 64 crops of 64 x 64), so no
+temporary holds more than `max(max_elements, H * W)` pixel entries (1 MiB per float32 temporary
+by default) however many shapes overlap. Per pixel a chunk keeps the id of the topmost shape
+found so far (int16; the largest id wins: `index_reduce_` with `amax`), then looks the colours
+up into the result `[M, 3, H, W]` float32, the one allocation proportional to M.
 """
 
 from __future__ import annotations
