@@ -29,8 +29,9 @@ class VmasTeamEnv:
 
     Observations are `{"agent_x" [B, N, F], "agent_pos" [B, N, 2]}` plus, where the
     scenario has landmarks, `{"landmark_x" [B, L, Fl], "landmark_pos" [B, L, 2]}`;
-    `graph_builder` turns them into a `GraphBatch`. Episodes last `max_steps` steps and
-    are reset inside `step`.
+    `graph_builder` turns them into a `GraphBatch`. Episodes last `max_steps` steps
+    (truncated), or end earlier (terminated) where a scenario with `done_terminates` says
+    `done()`; finished ones are reset inside `step`.
 
     Args:
         scenario: a swarm scenario instance (fresh; VMAS builds its world).
@@ -205,7 +206,10 @@ class VmasTeamEnv:
                 self._sums[name] += metrics[name]
 
         obs = self._observe(agent_obs)
-        terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        if getattr(self.scenario, "done_terminates", False):  # a scenario with a terminal state (task_allocation)
+            terminated = self.scenario.done().clone()
+        else:
+            terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         truncated = self._steps >= self.max_steps
         done = terminated | truncated
         info: dict[str, Tensor] = {"team_reward": team_reward}

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 from swarmgnn.core.components import TaskConfig
 from swarmgnn.core.config import setting
 from swarmgnn.envs.vmas.adapter import VmasTeamEnv
+from swarmgnn.envs.vmas.allocation import TaskAllocation, TaskAllocationOptions
 from swarmgnn.envs.vmas.navigation import Navigation
 from swarmgnn.envs.vmas.swarm import (
     Flocking,
@@ -126,4 +127,15 @@ class NavigationTask(VmasGraphSettings):
         return {k: v for k, v in self.to_dict().items() if k not in own}
 
 
-VMAS_TASKS = (GoToPositionTask, FlockingTask, ObstacleAvoidanceTask, NavigationTask)
+@dataclass
+class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
+    """Task allocation in clutter; `max_steps` defaults to 200, a placeholder until it is calibrated
+    against the experts."""
+
+    name: ClassVar[str] = "task_allocation"
+    description: ClassVar[str] = "VMAS: robots visit tasks (each pays once, to the first robot) among box obstacles"
+    scenario_class: ClassVar[type] = TaskAllocation
+    spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 200}
+
+
+VMAS_TASKS = (GoToPositionTask, FlockingTask, ObstacleAvoidanceTask, NavigationTask, TaskAllocationTask)
