@@ -86,13 +86,26 @@ def policy_weights(learner_state: dict[str, Any], path: Path) -> Any:
 
 @torch.no_grad()
 def run_episodes(env: TeamEnv, policy: Policy, seed: int) -> dict[str, list[float]]:
-    """One episode in each of the env's B environments; per-episode return and metrics."""
+    """One episode in each of the env's B environments; per-episode return and metrics.
+
+    Each environment's values are those of its first episode's end; an environment whose episode
+    ends early (terminated) goes on stepping its next episode, unrecorded, until all have ended.
+    """
     obs = env.reset(seed=seed)
+    ended = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    values: dict[str, Tensor] = {}
     for _ in range(env.max_steps):
         result = env.step(policy(obs, env))
         obs = result.obs
-        if bool(result.done.all()):
-            return {k: v.float().tolist() for k, v in result.info.items() if k != "team_reward"}
+        first = result.done & ~ended
+        if bool(first.any()):
+            for key, value in result.info.items():
+                if key != "team_reward":
+                    kept = values.get(key, torch.zeros_like(value, dtype=torch.float32))
+                    values[key] = torch.where(first, value.float(), kept)
+            ended |= first
+        if bool(ended.all()):
+            return {k: v.tolist() for k, v in values.items()}
     raise RuntimeError("episodes did not end within max_steps")
 
 
