@@ -9,7 +9,13 @@ from collections.abc import Callable
 from swarmgnn.core.env import Expert
 from swarmgnn.core.registry import Registry
 from swarmgnn.core.spaces import ActionSpace
-from swarmgnn.experts.baselines import GoalSeekingExpert, IdleExpert, ObstacleAvoidingExpert, RandomExpert
+from swarmgnn.experts.baselines import (
+    GoalSeekingExpert,
+    IdleExpert,
+    NearestTaskExpert,
+    ObstacleAvoidingExpert,
+    RandomExpert,
+)
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
 
@@ -61,6 +67,9 @@ EXPERTS.register("goal_seeking", "drives each robot straight at the goal, brakin
 EXPERTS.register("obstacle_avoiding", "goal-seeking that detours around T3's obstacle (ignores other robots)")(
     _deterministic(ObstacleAvoidingExpert)
 )
+EXPERTS.register(
+    "nearest_task", "task_allocation: each robot drives at its nearest open task, braking (ignores boxes, robots)"
+)(_deterministic(NearestTaskExpert))
 
 __all__ = [
     "CentralizedFlockingExpert",
@@ -69,6 +78,7 @@ __all__ = [
     "GoalSeekingExpert",
     "IdleExpert",
     "LocalFlockingExpert",
+    "NearestTaskExpert",
     "ObstacleAvoidingExpert",
     "PotentialFieldExpert",
     "RandomExpert",

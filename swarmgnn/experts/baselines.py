@@ -1,8 +1,9 @@
-"""Baseline controllers for the swarm tasks: random, idle, goal-seeking, obstacle-avoiding.
+"""Baseline controllers for the swarm tasks: random, idle, goal-seeking, obstacle-avoiding, nearest-task.
 
 Each implements the `Expert` interface: `act(state) -> actions [B, N]` from the env's
 `state()` (`pos [B, N, 2]`, `vel [B, N, 2]`, `goal [B, 2]`; T3 adds `obstacle [B, 2]` and
-`obstacle_radius [B]`).
+`obstacle_radius [B]`; task_allocation has `tasks [B, T, 2]` and `task_open [B, T]` instead
+of a goal).
 """
 
 from __future__ import annotations
@@ -101,3 +102,17 @@ class ObstacleAvoidingExpert(GoalSeekingExpert):
         waypoint = centre + (keep_off + self.waypoint_margin).unsqueeze(-1) * side
         blocked = (away_norm < keep_off) & (along > 0.0) & (along < 1.0)
         return self.push_toward(torch.where(blocked.unsqueeze(-1), waypoint, goal), state)
+
+
+class NearestTaskExpert(GoalSeekingExpert):
+    """task_allocation's greedy baseline: each robot drives at its nearest open task, braking as
+    goal-seeking does; a robot with no open task left brakes to a stop. It ignores the boxes (VMAS's
+    collisions push it along them) and the other robots, so two robots may chase one task."""
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        pos, tasks, task_open = state["pos"], state["tasks"], state["task_open"]
+        distance = torch.cdist(pos, tasks).masked_fill(~task_open.unsqueeze(1), float("inf"))  # [B, N, T]
+        nearest = distance.argmin(dim=-1)  # [B, N]
+        target = tasks.gather(1, nearest.unsqueeze(-1).expand(-1, -1, 2))  # [B, N, 2]
+        target = torch.where(task_open.any(dim=-1).view(-1, 1, 1), target, pos)
+        return self.push_toward(target, state)
