@@ -11,6 +11,7 @@ from swarmgnn.core.config import parse_config
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.envs import make_task, task_spec
 from swarmgnn.envs.vmas import Flocking, GoToPosition, ObstacleAvoidance
+from swarmgnn.envs.vmas.allocation import TaskAllocation
 from swarmgnn.envs.vmas.navigation import Navigation
 from swarmgnn.envs.vmas.swarm import GoToPositionOptions
 from swarmgnn.experiment.config import config_from_dict
@@ -20,6 +21,14 @@ METRICS = {
     GoToPosition: {"on_goal", "final_goal_distance", "robot_collisions"},
     Flocking: {"on_goal", "final_goal_distance", "robot_collisions"},
     ObstacleAvoidance: {"on_goal", "final_goal_distance", "robot_collisions", "obstacle_collisions"},
+    TaskAllocation: {
+        "tasks_completed",
+        "all_done",
+        "completion_steps",
+        "duplicate_approaches",
+        "obstacle_collisions",
+        "robot_collisions",
+    },
 }
 TASK_OF = {GoToPosition: "go_to_position", Flocking: "flocking", ObstacleAvoidance: "obstacle_avoidance"}
 REWARDS_FIXTURE = Path(__file__).parent / "data" / "vmas_rewards.pt"
@@ -66,7 +75,7 @@ def test_vmas_continuous_actions_run_too(scenario_class):
 
 
 @pytest.mark.parametrize("shared", [True, False])
-@pytest.mark.parametrize("scenario_class", [*SCENARIOS, Navigation])
+@pytest.mark.parametrize("scenario_class", [*SCENARIOS, Navigation, TaskAllocation])
 def test_reward_asked_again_gives_the_same_answer(scenario_class, shared):
     env = _make(scenario_class, shared_rew=shared)
     env.reset()
@@ -157,7 +166,7 @@ def test_navigation_keeps_vmas_done_and_infos():
     assert torch.equal(env.scenario.done(), on_goal) and torch.equal(dones, on_goal)
 
 
-@pytest.mark.parametrize("scenario_class", [*SCENARIOS, Navigation])
+@pytest.mark.parametrize("scenario_class", [*SCENARIOS, Navigation, TaskAllocation])
 def test_torchrl_vmas_env_runs_with_the_infos(scenario_class):
     from torchrl.envs.libs.vmas import VmasEnv
 
