@@ -47,8 +47,9 @@ def main(root: Path) -> None:
             members = [t for t in trials if t["varied"]["task.n_agents"] == trained and t["eval_normalized_return"]]
             cells = []
             for n in SIZES:
-                values = [t["eval_normalized_return"][n]["trained"] for t in members if n in t["eval_normalized_return"]]
-                text = cell([v for v in values if v is not None])
+                per_size = [t["eval_normalized_return"].get(n, {}) for t in members]
+                values = [s["trained"] for s in per_size if s.get("trained") is not None]
+                text = cell(values)
                 cells.append(f"**{text}**" if n == str(trained) and values else text)
             done = sum(t["status"] == "finished" for t in trials if t["varied"]["task.n_agents"] == trained)
             lines.append(f"| {label} | {trained} ({done} of 3 seeds finished) | " + " | ".join(cells) + " |")
@@ -56,8 +57,8 @@ def main(root: Path) -> None:
         for policy in ("random", "obstacle_avoiding"):
             cells = []
             for n in SIZES:
-                values = [t["eval_normalized_return"][n][policy] for t in evaluated if n in t["eval_normalized_return"]]
-                values = [v for v in values if v is not None and policy in t["eval_normalized_return"][n]]
+                per_size = [t["eval_normalized_return"].get(n, {}) for t in evaluated]
+                values = [s[policy] for s in per_size if s.get(policy) is not None]
                 cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
             if any(c != "-" for c in cells):
                 baselines.append(f"| {label} | {policy} | " + " | ".join(cells) + " |")
