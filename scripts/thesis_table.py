@@ -51,8 +51,14 @@ def main(root: Path) -> None:
                 values = [s["trained"] for s in per_size if s.get("trained") is not None]
                 text = cell(values)
                 cells.append(f"**{text}**" if n == str(trained) and values else text)
-            done = sum(t["status"] == "finished" for t in trials if t["varied"]["task.n_agents"] == trained)
-            lines.append(f"| {label} | {trained} ({done} of 3 seeds finished) | " + " | ".join(cells) + " |")
+            group = [t for t in trials if t["varied"]["task.n_agents"] == trained]
+            done = sum(t["status"] == "finished" for t in group)
+            budget = max((t["transitions"] for t in group), default=0) // 1000
+            lines.append(
+                f"| {label} | {trained}, {budget}k transitions ({done} of {len(group)} seeds finished) | "
+                + " | ".join(cells)
+                + " |"
+            )
         evaluated = [t for t in trials if t["eval_normalized_return"]]
         for policy in ("random", "obstacle_avoiding"):
             cells = []
