@@ -47,7 +47,6 @@ then it is closed for the rest of the episode.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -58,9 +57,9 @@ from vmas.simulator.core import Agent, Box, Landmark, Sphere, World
 from vmas.simulator.scenario import BaseScenario
 from vmas.simulator.utils import Color
 
-from swarmgnn.core.config import Config, parse_config, setting
+from swarmgnn.core.config import Config, setting
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.envs.vmas.swarm import check_alias, metric_values, settle_alias
+from swarmgnn.envs.vmas.swarm import check_alias, metric_values, read_settings, settle_alias
 
 CANDIDATES = 16  # candidate positions drawn per environment in one placement round
 MAX_ROUNDS = 64  # placement rounds per entity before the arena counts as too crowded
@@ -213,17 +212,7 @@ class TaskAllocation(BaseScenario):
     done_terminates = True  # VmasTeamEnv: an env whose done() is True ends its episode as terminated
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs: object) -> World:
-        n_agents = kwargs.pop("n_agents", 3)
-        if not isinstance(n_agents, int) or isinstance(n_agents, bool) or n_agents < 1:
-            raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
-        self.n_agents = n_agents
-        options = kwargs.pop("options", None)
-        if options is not None and kwargs:
-            raise ConfigError(type(self).__name__, "give settings either as options or as keywords, not both")
-        options = parse_config(self.options_class, kwargs if options is None else options, type(self).__name__)
-        self.options = options
-        for f in dataclasses.fields(self.options_class):
-            setattr(self, f.name, getattr(options, f.name))
+        n_agents = read_settings(self, kwargs, default_agents=3)
 
         bound = self.arena_size - self.agent_radius
         world = World(batch_dim, device, dt=self.dt, drag=self.drag, x_semidim=bound, y_semidim=bound)

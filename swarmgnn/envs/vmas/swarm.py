@@ -107,6 +107,25 @@ class GoToPositionOptions(Config):
         return out
 
 
+def read_settings(scenario: Any, kwargs: dict[str, object], default_agents: int) -> int:
+    """Check `make_world`'s `n_agents` and settings (`options=` a settings object, or keywords) and set
+    them on `scenario`: `scenario.n_agents`, `scenario.options`, and each setting as an attribute
+    (the scenario's methods read `self.dt`, `self.goal`, ...). Returns the team size."""
+    n_agents = kwargs.pop("n_agents", default_agents)
+    if not isinstance(n_agents, int) or isinstance(n_agents, bool) or n_agents < 1:
+        raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
+    scenario.n_agents = n_agents
+    options = kwargs.pop("options", None)
+    name = type(scenario).__name__
+    if options is not None and kwargs:
+        raise ConfigError(name, "give settings either as options or as keywords, not both")
+    options = parse_config(scenario.options_class, kwargs if options is None else options, name)
+    scenario.options = options
+    for f in dataclasses.fields(scenario.options_class):
+        setattr(scenario, f.name, getattr(options, f.name))
+    return n_agents
+
+
 class GoToPosition(BaseScenario):
     """T1: every robot drives to one goal.
 
@@ -121,19 +140,7 @@ class GoToPosition(BaseScenario):
     options_class: type[GoToPositionOptions] = GoToPositionOptions
 
     def make_world(self, batch_dim: int, device: torch.device, **kwargs: object) -> World:
-        n_agents = kwargs.pop("n_agents", 5)
-        if not isinstance(n_agents, int) or isinstance(n_agents, bool) or n_agents < 1:
-            raise ConfigError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
-        self.n_agents = n_agents
-        options = kwargs.pop("options", None)
-        if options is not None and kwargs:
-            raise ConfigError(type(self).__name__, "give settings either as options or as keywords, not both")
-        options = parse_config(self.options_class, kwargs if options is None else options, type(self).__name__)
-        self.options = options
-        # The scenario's methods read its settings as attributes (self.dt, self.goal, ...).
-        for f in dataclasses.fields(self.options_class):
-            setattr(self, f.name, getattr(options, f.name))
-
+        read_settings(self, kwargs, default_agents=5)
         world = World(batch_dim, device, dt=self.dt, drag=self.drag)
         for i in range(self.n_agents):
             agent = Agent(
