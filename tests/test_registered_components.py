@@ -57,7 +57,7 @@ def _one_iteration(config) -> IterationStats:
 
 def test_every_learner_has_a_tiny_setting() -> None:
     assert set(TINY_LEARNER) == set(LEARNERS.names())
-    assert {TASKS.get(name).action_type for name in TASKS.names()} <= set(TASK_OF_ACTION_TYPE)
+    assert {TASKS.get(name)().action_type for name in TASKS.names()} <= set(TASK_OF_ACTION_TYPE)
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
@@ -91,7 +91,7 @@ def test_every_task_steps_in_batches_and_builds_graphs(task: str) -> None:
     graph = env.graph_builder(obs)
     assert isinstance(graph, GraphBatch) and graph.agent_index.shape == (2, n)
     assert graph.x.shape[1] == env.graph_builder.node_dim and graph.edge_attr.shape[1] == env.graph_builder.edge_dim
-    assert env.action_space.kind == TASKS.get(task).action_type
+    assert env.action_space.kind == TASKS.get(task)().action_type
     generator = torch.Generator().manual_seed(0)
     for _ in range(3):
         result = env.step(env.action_space.sample((2, n), generator=generator))

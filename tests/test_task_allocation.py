@@ -10,7 +10,7 @@ import torch
 import vmas
 
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.core.spaces import DiscreteActions
+from swarmgnn.core.spaces import ContinuousActions, DiscreteActions
 from swarmgnn.envs import make_task
 from swarmgnn.envs.vmas.allocation import TaskAllocation, box_gap, completions, duplicate_pairs, place_apart
 from swarmgnn.experiment.evaluate import run_episodes
@@ -27,7 +27,7 @@ METRICS = {
 
 
 def _env(n_agents: int = 2, num_envs: int = 1, **options):
-    options = {"num_tasks": 2, "num_obstacles": 1, "shared_reward": False, **options}
+    options = {"num_tasks": 2, "num_obstacles": 1, "shared_reward": False, "continuous_actions": False, **options}
     return make_task("task_allocation", num_envs=num_envs, n_agents=n_agents, seed=0, max_steps=50, **options)
 
 
@@ -265,18 +265,23 @@ def test_duplicate_approaches_by_hand():
     assert s.current_metrics()["duplicate_approaches"].item() == 1.0
 
 
-def test_metrics_agree_between_vmas_infos_and_the_adapter():
+@pytest.mark.parametrize("continuous", [True, False])
+def test_metrics_agree_between_vmas_infos_and_the_adapter(continuous):
     steps, seed = 8, 3
-    team = make_task("task_allocation", num_envs=4, n_agents=3, max_steps=steps, seed=seed)
+    team = make_task(
+        "task_allocation", num_envs=4, n_agents=3, max_steps=steps, seed=seed, continuous_actions=continuous
+    )
     env = vmas.make_env(
-        scenario=TaskAllocation(), num_envs=4, n_agents=3, continuous_actions=False, seed=seed, max_steps=steps
+        scenario=TaskAllocation(), num_envs=4, n_agents=3, continuous_actions=continuous, seed=seed, max_steps=steps
     )
     assert torch.equal(env.scenario.positions(), team.scenario.positions())
+    assert team.action_space == (ContinuousActions(2, -1.0, 1.0) if continuous else DiscreteActions(9))
     generator = torch.Generator().manual_seed(4)
     sums: dict[str, torch.Tensor] = {}
     for _ in range(steps):
-        actions = torch.randint(0, 9, (4, 3), generator=generator)
-        _, rewards, _, infos = env.step(list(actions.unsqueeze(-1).unbind(dim=1)))
+        actions = team.action_space.sample((4, 3), generator=generator)
+        per_agent = actions if continuous else actions.unsqueeze(-1)
+        _, rewards, _, infos = env.step(list(per_agent.unbind(dim=1)))
         result = team.step(actions)
         assert torch.equal(torch.stack(rewards, dim=1), result.reward)
         assert set(infos[0]) == METRICS
@@ -378,3 +383,18 @@ def test_nearest_task_heads_for_the_nearest_open_task_and_brakes_when_none_is_le
     # Env 0: task 0 is closed, both head for task 1 straight down (-y): code 0 on x, 1 on y -> 1.
     # Env 1: none open: robot 0 holds still (0), robot 1 brakes against its +x velocity (-x: code 1 -> 3).
     assert actions.tolist() == [[1, 1], [0, 3]]
+
+
+def test_nearest_task_pushes_proportionally_with_continuous_actions():
+    expert = NearestTaskExpert(ContinuousActions(2, -1.0, 1.0))
+    state = {
+        "pos": torch.tensor([[[0.0, 0.0], [0.0, 0.0]]]),
+        "vel": torch.tensor([[[0.0, 0.0], [0.0, 0.6]]]),
+        "tasks": torch.tensor([[[0.5, 0.0], [0.0, 0.04]]]),
+        "task_open": torch.tensor([[True, True]]),
+    }
+    forces = expert.act(state)
+    # Robot 0: task 0.04 above, still: 10 x 0.04 up. Robot 1: the same task, but 0.6 upward speed
+    # puts it 0.02 past the task within the 0.1 s lookahead: 10 x -0.02 (braking).
+    assert forces.shape == (1, 2, 2)
+    assert forces[0].flatten().tolist() == pytest.approx([0.0, 0.4, 0.0, -0.2], abs=1e-6)

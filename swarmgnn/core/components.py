@@ -21,7 +21,8 @@ NETWORKS = ("q_network", "actor_critic")  # what a learner trains / what a model
 
 
 class TaskConfig(Config):
-    """`task.options` of a task: its own settings. `action_type` is the `kind` of its action space."""
+    """`task.options` of a task: its own settings. `action_type` is the `kind` of its action space
+    (a property where the options choose it: the VMAS tasks' `continuous_actions`)."""
 
     action_type: ClassVar[str] = "discrete"
     spec_defaults: ClassVar[dict[str, Any]] = {}  # the task's defaults of the common settings (topology, ...)

@@ -22,7 +22,7 @@ from swarmgnn.core.components import LearnerConfig, ModelConfig
 from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.registry import Registry
-from swarmgnn.envs import TASKS, TaskSpec, task_spec
+from swarmgnn.envs import TaskSpec, task_spec
 from swarmgnn.models import MODELS
 
 DEVICES = ("cpu", "cuda")
@@ -177,7 +177,7 @@ def check_combination(config: ExperimentConfig) -> None:
             "model.name",
             f"learner {config.learner.name} trains {learner.network} models; allowed: {', '.join(fitting)}",
         )
-    action_type = TASKS.get(config.task.name).action_type
+    action_type = config.task.options.action_type
     if action_type not in model.action_types:
         fitting = [n for n in MODELS.names() if action_type in MODELS.get(n).action_types]
         raise ConfigError(

@@ -1,6 +1,7 @@
 """Baseline controllers for the swarm tasks: random, idle, goal-seeking, obstacle-avoiding, nearest-task.
 
-Each implements the `Expert` interface: `act(state) -> actions [B, N]` from the env's
+Each implements the `Expert` interface: `act(state) -> actions` (`[B, N]` grid pushes, or forces
+`[B, N, 2]` where the env's action space is `ContinuousActions`) from the env's
 `state()` (`pos [B, N, 2]`, `vel [B, N, 2]`, `goal [B, 2]`; T3 adds `obstacle [B, 2]` and
 `obstacle_radius [B]`; task_allocation has `tasks [B, T, 2]` and `task_open [B, T]` instead
 of a goal).
@@ -11,13 +12,13 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from swarmgnn.core.spaces import DiscreteActions, grid_action_from_signs
+from swarmgnn.core.spaces import ActionSpace, ContinuousActions, DiscreteActions, grid_action_from_signs
 
 
 class RandomExpert:
     """Uniformly random discrete actions."""
 
-    def __init__(self, action_space: DiscreteActions, seed: int = 0) -> None:
+    def __init__(self, action_space: DiscreteActions | ContinuousActions, seed: int = 0) -> None:
         self.action_space = action_space
         self.generator = torch.Generator().manual_seed(seed)
 
@@ -27,35 +28,45 @@ class RandomExpert:
 
 
 class IdleExpert:
-    """Never pushes (action 0)."""
+    """Never pushes (grid action 0, or a zero force)."""
 
-    def __init__(self, action_space: DiscreteActions) -> None:
+    def __init__(self, action_space: ActionSpace) -> None:
         self.action_space = action_space
 
     def act(self, state: dict[str, Tensor]) -> Tensor:
-        b, n, _ = state["pos"].shape
-        return torch.zeros(b, n, dtype=torch.long, device=state["pos"].device)
+        pos = state["pos"]
+        if isinstance(self.action_space, ContinuousActions):
+            return torch.zeros_like(pos)
+        return torch.zeros(pos.shape[:2], dtype=torch.long, device=pos.device)
 
 
 class GoalSeekingExpert:
-    """Moves each robot straight at the goal, one of the 9 grid pushes per step.
+    """Moves each robot straight at the goal, one of the 9 grid pushes (or a force) per step.
 
     Per axis it pushes toward the goal when the goal is further than `deadband`, taking
     the robot's velocity into account over `lookahead` seconds so it brakes instead of
-    overshooting; it ignores the other robots and obstacles.
+    overshooting; it ignores the other robots and obstacles. With continuous actions the push
+    is proportional, `gain` times that error per axis, clipped into the action box.
     """
 
-    def __init__(self, action_space: DiscreteActions, deadband: float = 0.01, lookahead: float = 0.1) -> None:
+    def __init__(
+        self, action_space: ActionSpace, deadband: float = 0.01, lookahead: float = 0.1, gain: float = 10.0
+    ) -> None:
         self.action_space = action_space
         self.deadband = deadband
         self.lookahead = lookahead
+        self.gain = gain
 
     def act(self, state: dict[str, Tensor]) -> Tensor:
         return self.push_toward(state["goal"].unsqueeze(1), state)
 
     def push_toward(self, target: Tensor, state: dict[str, Tensor]) -> Tensor:
-        """Grid actions `[B, N]` that drive each robot to its `target [B, N, 2]` and brake there."""
+        """Actions that drive each robot to its `target [B, N, 2]` and brake there: grid pushes
+        `[B, N]`, or forces `[B, N, 2]` for continuous actions."""
         error = target - state["pos"] - self.lookahead * state["vel"]
+        space = self.action_space
+        if isinstance(space, ContinuousActions):
+            return (self.gain * error).clamp(space.low, space.high)
         signs = torch.sign(error) * (error.abs() > self.deadband)
         return grid_action_from_signs(signs)
 
@@ -73,7 +84,7 @@ class ObstacleAvoidingExpert(GoalSeekingExpert):
 
     def __init__(
         self,
-        action_space: DiscreteActions,
+        action_space: ActionSpace,
         deadband: float = 0.01,
         lookahead: float = 0.1,
         clearance: float = 0.15,

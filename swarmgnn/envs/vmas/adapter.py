@@ -14,7 +14,7 @@ from vmas.simulator.environment import Environment
 from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.seeding import numpy_random_from, numpy_random_state, python_random_from, python_random_state
-from swarmgnn.core.spaces import DiscreteActions
+from swarmgnn.core.spaces import ActionSpace, ContinuousActions, DiscreteActions
 from swarmgnn.envs.vmas.swarm import GoToPosition
 from swarmgnn.graphs.entity import EntityGraphBuilder
 
@@ -43,6 +43,12 @@ class VmasTeamEnv:
         scenario_kwargs: what `make_world` gets besides `n_agents`: the scenario's settings
             (`{"options": GoToPositionOptions(...)}` for swarmgnn's scenarios, VMAS's keyword
             settings for VMAS's own).
+        continuous_actions: each robot acts with a force `[B, N, 2]` in `[-u_range, u_range]` per
+            axis (`ContinuousActions(2, -u_range, u_range)`, u_range the robots'); otherwise one of
+            the 9 pushes of the 3x3 grid (`DiscreteActions(9)`).
+
+    A scenario may add observation tensors of its own (image crops, say) through an
+    `extra_observations() -> {key: [B, N, ...]}` method; they join every observation.
     """
 
     def __init__(
@@ -60,6 +66,7 @@ class VmasTeamEnv:
         knn_k: int = 4,
         max_neighbours: int | None = None,
         scenario_kwargs: Mapping[str, object] | None = None,
+        continuous_actions: bool = False,
     ) -> None:
         self.device = torch.device(device)
         # VMAS draws resets from one RNG state shared by all its environments; each adapter
@@ -71,7 +78,7 @@ class VmasTeamEnv:
                     scenario=scenario,
                     num_envs=num_envs,
                     device=self.device,
-                    continuous_actions=False,
+                    continuous_actions=continuous_actions,
                     seed=seed,
                     n_agents=n_agents,
                     **dict(scenario_kwargs or {}),
@@ -82,7 +89,10 @@ class VmasTeamEnv:
         self.num_envs = num_envs
         self.n_agents = n_agents
         self.max_steps = max_steps
-        self.action_space = DiscreteActions(9)
+        self.action_space: ActionSpace = DiscreteActions(9)
+        if continuous_actions:
+            u_range = float(self.env.agents[0].u_range)
+            self.action_space = ContinuousActions(2, -u_range, u_range)
         agent_dim = int(scenario.observation(self.env.agents[0]).shape[-1])
         self.graph_builder = EntityGraphBuilder(
             agent_dim=agent_dim,
@@ -117,6 +127,9 @@ class VmasTeamEnv:
         obs = {"agent_x": torch.stack(agent_obs, dim=1), "agent_pos": self.scenario.positions()}
         if self.scenario.landmark_dim:
             obs["landmark_x"], obs["landmark_pos"] = self.scenario.landmark_features()
+        extra = getattr(self.scenario, "extra_observations", None)
+        if extra is not None:
+            obs.update(extra())
         return obs
 
     def reset(self, seed: int | None = None) -> Observation:
@@ -193,9 +206,11 @@ class VmasTeamEnv:
         self._rng_state = [rng["torch"].clone(), numpy_random_from(rng["numpy"]), python_random_from(rng["python"])]
 
     def step(self, actions: Tensor) -> StepResult:
-        """Step all B environments with `actions [B, N]` (int, in [0, 9))."""
+        """Step all B environments with `actions`: `[B, N]` grid pushes (int, in [0, 9)), or forces
+        `[B, N, 2]` with continuous actions."""
+        per_agent = actions if isinstance(self.action_space, ContinuousActions) else actions.unsqueeze(-1)
         with self._own_rng():  # whatever a scenario draws in a step comes from this env's stream
-            agent_obs, rewards, _, _ = self.env.step(list(actions.unsqueeze(-1).unbind(dim=1)))
+            agent_obs, rewards, _, _ = self.env.step(list(per_agent.unbind(dim=1)))
         reward = torch.stack(rewards, dim=1)
         team_reward = reward[:, 0] if self.scenario.shared_reward else reward.sum(dim=-1)
         self._steps += 1

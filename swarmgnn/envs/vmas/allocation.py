@@ -297,10 +297,14 @@ class TaskAllocation(BaseScenario):
 
     def team_state(self) -> dict[str, Tensor]:
         """What experts see: `pos`, `vel [B, N, 2]`, `tasks [B, T, 2]`, `task_open [B, T]` (bool),
-        `boxes [B, O, 2]` (centres) and `box_size [B, O, 2]` (length, width)."""
+        `boxes [B, O, 2]` (centres), `box_size [B, O, 2]` (length, width; axis-aligned), and
+        `agent_radius`, `task_radius` `[B]`."""
         boxes = self.box_positions()
         size = torch.tensor([self.box_length, self.box_width], device=boxes.device).expand_as(boxes)
+        batch = self.world.batch_dim
         return {
+            "agent_radius": torch.full((batch,), self.agent_radius, device=boxes.device),
+            "task_radius": torch.full((batch,), self.task_radius, device=boxes.device),
             "pos": self.positions(),
             "vel": self.velocities(),
             "tasks": self.task_positions(),

@@ -35,8 +35,16 @@ class VmasGraphSettings(TaskConfig):
 
     knn_k: int = setting(4, "k of the knn topology", ge=1)
     max_neighbours: int | None = setting(None, "cap of each robot's robot neighbours (null: none)", ge=1)
+    continuous_actions: bool = setting(
+        False, "each robot acts with a force in [-u_range, u_range]^2 instead of one of the 9 grid pushes"
+    )
 
     scenario_class: ClassVar[type] = GoToPosition
+
+    @property
+    def action_type(self) -> str:  # type: ignore[override]
+        """The kind of the env's action space: "continuous" with `continuous_actions`, else "discrete"."""
+        return "continuous" if self.continuous_actions else "discrete"
 
     def scenario_kwargs(self) -> dict[str, Any]:
         """What `make_world` gets besides `n_agents`: these settings as the scenario's options."""
@@ -55,6 +63,7 @@ class VmasGraphSettings(TaskConfig):
             knn_k=self.knn_k,
             max_neighbours=self.max_neighbours,
             scenario_kwargs=self.scenario_kwargs(),
+            continuous_actions=self.continuous_actions,
         )
 
 
@@ -123,15 +132,19 @@ class NavigationTask(VmasGraphSettings):
         return out
 
     def scenario_kwargs(self) -> dict[str, Any]:
-        own = {f.name for f in dataclasses.fields(VmasGraphSettings)}
+        own = {f.name for f in dataclasses.fields(VmasGraphSettings)}  # the adapter's, not VMAS's
         return {k: v for k, v in self.to_dict().items() if k not in own}
 
 
 @dataclass
 class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
     """Task allocation in clutter; `max_steps` defaults to 200, a placeholder until it is calibrated
-    against the experts."""
+    against the experts. Actions are continuous forces by default (the paper's), grid pushes with
+    `continuous_actions: false`."""
 
+    continuous_actions: bool = setting(
+        True, "each robot acts with a force in [-u_range, u_range]^2 (false: one of the 9 grid pushes)"
+    )
     name: ClassVar[str] = "task_allocation"
     description: ClassVar[str] = "VMAS: robots visit tasks (each pays once, to the first robot) among box obstacles"
     scenario_class: ClassVar[type] = TaskAllocation
