@@ -398,3 +398,39 @@ def test_nearest_task_pushes_proportionally_with_continuous_actions():
     # puts it 0.02 past the task within the 0.1 s lookahead: 10 x -0.02 (braking).
     assert forces.shape == (1, 2, 2)
     assert forces[0].flatten().tolist() == pytest.approx([0.0, 0.4, 0.0, -0.2], abs=1e-6)
+
+
+# --- image observations ------------------------------------------------------------------------
+
+
+def test_image_crop_is_centred_on_its_robot_and_shows_a_task_at_its_offset():
+    env = _env(n_agents=2, image_obs=True, image_size=64, image_fov=1.0)
+    env.reset(seed=0)
+    s = env.scenario
+    _set(s, robots=[(0.0, 0.0), (-0.8, -0.5)], tasks=[(0.25, 0.125), (0.8, 0.8)], boxes=[(-0.6, 0.6)])
+    image = s.extra_observations()["agent_image"]
+    assert image.shape == (1, 2, 3, 64, 64) and image.dtype == torch.uint8
+    green, blue, white, grey = [38, 178, 38], [38, 76, 217], [255, 255, 255], [128, 128, 128]
+    # Pixel (i, j) of robot 0's crop has its centre at x = -0.5 + (j + 0.5) / 64, y = 0.5 - (i + 0.5) / 64:
+    # the robot (radius 0.05, 3.2 px) covers the four centre pixels, task 0 at (0.25, 0.125) those
+    # around row 24, column 48, and the floor between them is white.
+    for i, j in ((31, 31), (31, 32), (32, 31), (32, 32)):
+        assert image[0, 0, :, i, j].tolist() == blue
+    for i, j in ((23, 47), (23, 48), (24, 47), (24, 48)):
+        assert image[0, 0, :, i, j].tolist() == green
+    assert image[0, 0, :, 28, 40].tolist() == white
+    # Robot 1's crop starts at x = -1.3: its columns 0..18 (x < -1) lie beyond the arena's edge.
+    assert image[0, 1, :, 20, 18].tolist() == grey and image[0, 1, :, 20, 19].tolist() == white
+    # A closed task vanishes from the images.
+    s.task_open[0, 0] = False
+    assert s.extra_observations()["agent_image"][0, 0, :, 24, 48].tolist() == white
+    # Every observation carries the crops, and the graph hands them to the models.
+    obs = env.step(torch.zeros(1, 2, dtype=torch.long)).obs
+    graph = env.graph_builder(obs)
+    assert graph.agent_image is not None and torch.equal(graph.agent_image, obs["agent_image"])
+
+
+def test_no_images_unless_asked():
+    env = _env()
+    obs = env.reset(seed=0)
+    assert "agent_image" not in obs and env.graph_builder(obs).agent_image is None

@@ -27,6 +27,9 @@ class GraphBatch:
             ordered pair of distinct robots; models may then use per-environment dense kernels
             `[B, n, n]` instead of the edge list. None otherwise; whatever changes the edges of a
             batch sets it to None.
+        agent_image: optional `[B, N, C, S, S]` image of each robot (robot-centred crops, uint8
+            RGB in 0..255 or float in [0, 1]), in `agent_index` order; None where the task gives
+            no images.
     """
 
     x: Tensor
@@ -38,6 +41,7 @@ class GraphBatch:
     agent_index: Tensor
     candidate: Tensor | None = None
     complete_team: int | None = None
+    agent_image: Tensor | None = None
 
     @property
     def num_graphs(self) -> int:

@@ -116,6 +116,7 @@ class EntityGraphBuilder:
             node_type=node_type,
             agent_index=agent_index,
             complete_team=complete_team,
+            agent_image=obs.get("agent_image"),
         )
 
     def _edges_by_distance(self, agent_pos: Tensor, landmark_pos: Tensor, nodes_per_env: int) -> Tensor:

@@ -43,6 +43,9 @@ then it is closed for the rest of the episode.
   the VMAS observation adds every task (position relative to the robot, zero when closed, and
   the open flag) and every box (relative position) for flat-vector policies; the node features
   then depend on T and O.
+- Image observations (`image_obs`): each robot's world-aligned RGB crop `image_fov` wide and
+  `image_size` pixels a side, centred on it (`extra_observations`, through `sensors`): white floor,
+  grey beyond the arena, red boxes, green open tasks (closed ones vanish), blue robots.
 """
 
 from __future__ import annotations
@@ -60,10 +63,17 @@ from vmas.simulator.utils import Color
 from swarmgnn.core.config import Config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.envs.vmas.swarm import check_alias, metric_values, read_settings, settle_alias
+from swarmgnn.sensors.raster import robot_crops
+from swarmgnn.sensors.scene import Boxes, Circles, Scene
 
 CANDIDATES = 16  # candidate positions drawn per environment in one placement round
 MAX_ROUNDS = 64  # placement rounds per entity before the arena counts as too crowded
 LANDMARK_DIM = 5  # is_task, is_box, active, size_x, size_y
+# Image colours (RGB in [0, 1]): what lies outside the arena, boxes, open tasks, robots; the floor is white.
+OUTSIDE_COLOUR = (0.5, 0.5, 0.5)
+BOX_COLOUR = (0.85, 0.15, 0.15)
+TASK_COLOUR = (0.15, 0.7, 0.15)
+ROBOT_COLOUR = (0.15, 0.3, 0.85)
 
 
 @dataclass
@@ -102,6 +112,11 @@ class TaskAllocationOptions(Config):
     observe_entities: bool = setting(
         False, "the VMAS observation adds every task and box (for flat-vector policies; graphs see them as nodes)"
     )
+    image_obs: bool = setting(
+        False, "every robot also observes a robot-centred RGB crop (agent_image [B, N, 3, S, S] uint8)"
+    )
+    image_size: int = setting(64, "S, pixels per side of a robot's crop", ge=8, le=1024)
+    image_fov: float = setting(1.0, "world width (and height) a robot's crop covers", gt=0)
     shared_reward: bool | None = setting(
         None, "every robot gets the team's summed reward (null: as shared_rew, false if neither is given)"
     )
@@ -398,6 +413,34 @@ class TaskAllocation(BaseScenario):
         tasks = (self.task_positions() - agent.state.pos.unsqueeze(1)) * open_
         boxes = self.box_positions() - agent.state.pos.unsqueeze(1)
         return torch.cat([own, torch.cat([tasks, open_], dim=-1).flatten(1), boxes.flatten(1)], dim=-1)
+
+    def scene(self) -> Scene:
+        """The current state as a `Scene` for the rasterizer, drawn in this order: four grey boxes
+        beyond the arena's edges (the walls), the boxes, the open tasks (closed ones invisible) and
+        the robots (each robot's own disk too, at the centre of its crop)."""
+        device = self.world.device
+        b, a = self.world.batch_dim, self.arena_size
+        far = a + self.image_fov  # the walls reach past any crop taken inside the arena
+        mid = (a + far) / 2
+        walls = torch.tensor([[mid, 0.0], [-mid, 0.0], [0.0, mid], [0.0, -mid]], device=device)
+        wall_half = torch.tensor(
+            [[(far - a) / 2, far], [(far - a) / 2, far], [far, (far - a) / 2], [far, (far - a) / 2]]
+        )
+        layers = (
+            Boxes.of(walls.expand(b, 4, 2), wall_half.to(device), OUTSIDE_COLOUR),
+            Boxes.of(self.box_positions(), (self.box_length / 2, self.box_width / 2), BOX_COLOUR),
+            Circles.of(self.task_positions(), self.task_radius, TASK_COLOUR, visible=self.task_open.clone()),
+            Circles.of(self.positions(), self.agent_radius, ROBOT_COLOUR),
+        )
+        return Scene(layers)
+
+    def extra_observations(self) -> dict[str, Tensor]:
+        """With `image_obs`: `{"agent_image": [B, N, 3, S, S] uint8}`, each robot's world-aligned crop
+        of `scene()` centred on it, `image_fov` wide (`sensors.raster.robot_crops`); else nothing."""
+        if not self.image_obs:
+            return {}
+        crops = robot_crops(self.scene(), self.positions(), self.image_fov, self.image_size)
+        return {"agent_image": (crops * 255).round_().to(torch.uint8)}
 
     def done(self) -> Tensor:
         """`[B]` every task completed."""

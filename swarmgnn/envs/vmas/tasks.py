@@ -148,7 +148,7 @@ class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
     name: ClassVar[str] = "task_allocation"
     description: ClassVar[str] = "VMAS: robots visit tasks (each pays once, to the first robot) among box obstacles"
     scenario_class: ClassVar[type] = TaskAllocation
-    spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 200}
+    spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 200, "n_agents": 3}
 
 
 VMAS_TASKS = (GoToPositionTask, FlockingTask, ObstacleAvoidanceTask, NavigationTask, TaskAllocationTask)
