@@ -92,6 +92,23 @@ def test_gaussian_mean_is_bounded_and_log_prob_is_the_normal_density():
     assert head.log_std.grad is not None and bool(head.log_std.grad.abs().sum() > 0)
 
 
+def test_gaussian_state_std_is_an_output_bounded_into_the_log_std_range():
+    space = ContinuousActions(2, low=-1.0, high=1.0)
+    head = build_head(space, H, {"state_std": True, "log_std_init": -1.0, "min_log_std": -3.0, "max_log_std": 0.0})
+    assert not hasattr(head, "log_std") and head.out.out_features == 4
+    with torch.no_grad():
+        head.out.weight.zero_()
+    dist = head(features())
+    # With no weights, every robot's log-std is the output bias: log_std_init.
+    torch.testing.assert_close(dist.base_dist.scale, torch.full((B, N, 2), math.exp(-1.0)))
+    dist.log_prob(torch.ones(B, N, 2)).sum().backward()
+    assert bool(head.out.weight.grad[2:].abs().sum() > 0)  # the std rows learn
+    torch.nn.init.normal_(head.out.weight, std=100.0)
+    scale = head(features()).base_dist.scale
+    assert bool((scale >= math.exp(-3.0) - 1e-6).all() and (scale <= 1.0 + 1e-6).all())
+    assert scale.std() > 0  # it depends on the robot's features
+
+
 def test_squashed_gaussian_log_prob_is_the_change_of_variables():
     low, high = -2.0, 1.0
     loc = torch.tensor([[0.3, -1.2], [2.0, 0.0]])

@@ -57,6 +57,9 @@ class HeadConfig(Config):
     - `squash`: continuous actions from a tanh-squashed Gaussian instead of a Gaussian with a
       tanh-bounded mean.
     - `min_log_std`, `max_log_std`: clamp of the learned log-std.
+    - `state_std`: the Gaussian heads output each dimension's log-std too, tanh-bounded into
+      `[min_log_std, max_log_std]` (the policies of the CNN-vs-GNN task-allocation paper output
+      mean and std per action dimension), instead of one learned log-std per dimension.
     """
 
     hidden: tuple[int, ...] = setting((), "widths of the MLP before the output layer (empty: none)", ge=1)
@@ -65,10 +68,13 @@ class HeadConfig(Config):
     squash: bool = setting(False, "tanh-squashed Gaussian instead of a Gaussian with a tanh-bounded mean")
     min_log_std: float = setting(-5.0, "lower clamp of the learned log-std")
     max_log_std: float = setting(2.0, "upper clamp of the learned log-std")
+    state_std: bool = setting(False, "Gaussian heads output the log-std per state (tanh-bounded), not one learned")
 
     def check(self, path: str) -> None:
         if not self.min_log_std <= self.log_std_init <= self.max_log_std:
             raise ConfigError(f"{path}.log_std_init", "must lie in [min_log_std, max_log_std]")
+        if self.state_std and not self.min_log_std < self.max_log_std:
+            raise ConfigError(f"{path}.max_log_std", "must exceed min_log_std with state_std")
 
 
 def head_config(options: dict | HeadConfig | None, prefix: str = "model.options.head") -> HeadConfig:
@@ -218,7 +224,9 @@ class CategoricalHead(ActionHead):
 
 
 class GaussianHead(ActionHead):
-    """`ContinuousActions(dim, low, high)`: a Gaussian per robot with a learned, state-independent log-std.
+    """`ContinuousActions(dim, low, high)`: a Gaussian per robot with a learned, state-independent
+    log-std, or (`state_std`) a log-std output per robot `min + (max - min) * (tanh(s) + 1) / 2`,
+    its output starting at `log_std_init` (the output layer's bias).
 
     Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box), samples
     from `Independent(Normal(mean, std), 1)` may leave the box (the rollout clips what it sends
@@ -231,12 +239,25 @@ class GaussianHead(ActionHead):
         self.low, self.high, self.squash = float(space.low), float(space.high), config.squash
         self.min_log_std, self.max_log_std = config.min_log_std, config.max_log_std
         self.trunk, width = _trunk(in_dim, config)
-        self.out = nn.Linear(width, space.dim)
-        self.log_std = nn.Parameter(torch.full((space.dim,), float(config.log_std_init)))
+        self.dim, self.state_std = space.dim, config.state_std
+        if config.state_std:
+            self.out = nn.Linear(width, 2 * space.dim)
+            with torch.no_grad():  # tanh(s) at the bias gives log_std_init
+                fraction = (config.log_std_init - config.min_log_std) / (config.max_log_std - config.min_log_std)
+                self.out.bias[space.dim :] = math.atanh(min(max(2 * fraction - 1, -0.999), 0.999))
+        else:
+            self.out = nn.Linear(width, space.dim)
+            self.log_std = nn.Parameter(torch.full((space.dim,), float(config.log_std_init)))
 
     def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
-        z = self.out(self.trunk(h))
-        std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(z)
+        out = self.out(self.trunk(h))
+        if self.state_std:
+            z, s = out[..., : self.dim], out[..., self.dim :]
+            span = self.max_log_std - self.min_log_std
+            std = (self.min_log_std + span * (torch.tanh(s) + 1.0) / 2.0).exp()
+        else:
+            z = out
+            std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(z)
         if self.squash:
             return SquashedNormal(z, std, self.low, self.high)
         mean = self.low + (self.high - self.low) * (torch.tanh(z) + 1.0) / 2.0
