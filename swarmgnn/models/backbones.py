@@ -15,13 +15,16 @@ from torch import nn
 from swarmgnn.core.config import Config, parse_config
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.registry import Registry
+from swarmgnn.models.cnn import CNNConfig
 from swarmgnn.models.delayed import DelayedFilterConfig
 from swarmgnn.models.gnn import GNNConfig
 from swarmgnn.models.graphnet import GraphNetConfig
+from swarmgnn.models.hybrid import CNNGNNConfig
 from swarmgnn.models.mlp import MLPConfig
 
 BACKBONES: Registry[type[Config]] = Registry("backbone")
-for _config in (GNNConfig, GraphNetConfig, MLPConfig, DelayedFilterConfig):
+# cnn and cnn_gnn read graph.agent_image (tasks with image observations).
+for _config in (GNNConfig, GraphNetConfig, MLPConfig, DelayedFilterConfig, CNNConfig, CNNGNNConfig):
     BACKBONES.add(_config)
 
 
