@@ -33,8 +33,12 @@ NODE_ONLY = {"mlp", "delayed_filter"}
 F, D = F_DIM, 3
 
 
+# Backbones that read robots' images (graph.agent_image): their invariants are in tests/test_cnn.py.
+IMAGE_BACKBONES = {"cnn", "cnn_gnn"}
+
+
 def test_every_registered_backbone_is_in_the_invariant_tests():
-    assert {name for name, _ in SPECS.values()} == set(BACKBONES.names())
+    assert {name for name, _ in SPECS.values()} | IMAGE_BACKBONES == set(BACKBONES.names())
 
 
 def radius_graph(x: torch.Tensor, pos: torch.Tensor, radius: float) -> GraphBatch:
@@ -182,7 +186,7 @@ def test_bad_options_name_the_field_and_the_allowed_values():
         ({"conv": "gat", "activation": "swish"}, "model.options.activation"),
         ({"hidden": []}, "model.options.hidden"),
         ({"aggr": "median"}, "model.options.aggr"),
-        ({"backbone": "cnn"}, "model.options.backbone: unknown backbone 'cnn'; allowed: .*gnn, graphnet, mlp"),
+        ({"backbone": "resnet"}, "model.options.backbone: unknown backbone 'resnet'; allowed: .*gnn, graphnet, mlp"),
         ({"backbone": "graphnet", "core": "gru"}, "model.options.core: unknown 'gru'; allowed: mlp, linear"),
         ({"backbone": "graphnet", "steps": 0}, "model.options.steps"),
         ({"backbone": "mlp", "conv": "gat"}, "model.options.conv: unknown key"),
