@@ -9,6 +9,7 @@ from collections.abc import Callable
 from swarmgnn.core.env import Expert
 from swarmgnn.core.registry import Registry
 from swarmgnn.core.spaces import ActionSpace
+from swarmgnn.experts.assignment import AssignmentExpert
 from swarmgnn.experts.baselines import (
     GoalSeekingExpert,
     IdleExpert,
@@ -70,8 +71,13 @@ EXPERTS.register("obstacle_avoiding", "goal-seeking that detours around T3's obs
 EXPERTS.register(
     "nearest_task", "task_allocation: each robot drives at its nearest open task, braking (ignores boxes, robots)"
 )(_deterministic(NearestTaskExpert))
+EXPERTS.register(
+    "assignment",
+    "task_allocation: optimal robot-to-open-task assignment by path length around the boxes, re-solved each step",
+)(_deterministic(AssignmentExpert))
 
 __all__ = [
+    "AssignmentExpert",
     "CentralizedFlockingExpert",
     "EXPERTS",
     "ExpertFactory",
