@@ -434,3 +434,14 @@ def test_no_images_unless_asked():
     env = _env()
     obs = env.reset(seed=0)
     assert "agent_image" not in obs and env.graph_builder(obs).agent_image is None
+
+
+def test_default_step_limit_separates_greedy_from_the_assignment_expert():
+    # The registered step limit: greedy nearest-task completes at most 80% of the tasks on average,
+    # the assignment expert clearly more (64 environments, one episode each).
+    def env():
+        return make_task("task_allocation", num_envs=64, seed=0)
+
+    assert env().max_steps == 50
+    greedy, assignment = (_mean_completed(name, env()) for name in ("nearest_task", "assignment"))
+    assert greedy <= 8.0 and assignment >= greedy + 0.5

@@ -27,8 +27,9 @@ then it is closed for the rest of the episode.
   touches with `penalize_robot_contacts`. With `shared_reward` (VMAS's `shared_rew` too) every
   robot gets the team's sum.
 - `done()`: every task completed (`VmasTeamEnv` reports that as `terminated`); the step limit is
-  the env's `max_steps` (200 by default for the registered task: a placeholder to be calibrated
-  against the experts).
+  the env's `max_steps` (50 by default for the registered task: with the default sizes the greedy
+  nearest-task controller completes 7.4 of 10 tasks in 50 steps, the assignment expert 8.3;
+  docs/results/task_allocation.md).
 - Metrics (`info(agent)`, `[B]` floats, team values; "sum" ones are this step's counts, the
   adapter sums them over the episode): `tasks_completed` (closed tasks), `all_done` (1 where all
   are), `completion_steps` (the step at which the last task was completed; the steps taken so
@@ -313,13 +314,14 @@ class TaskAllocation(BaseScenario):
     def team_state(self) -> dict[str, Tensor]:
         """What experts see: `pos`, `vel [B, N, 2]`, `tasks [B, T, 2]`, `task_open [B, T]` (bool),
         `boxes [B, O, 2]` (centres), `box_size [B, O, 2]` (length, width; axis-aligned), and
-        `agent_radius`, `task_radius` `[B]`."""
+        `agent_radius`, `task_radius`, `arena_size` `[B]`."""
         boxes = self.box_positions()
         size = torch.tensor([self.box_length, self.box_width], device=boxes.device).expand_as(boxes)
         batch = self.world.batch_dim
         return {
             "agent_radius": torch.full((batch,), self.agent_radius, device=boxes.device),
             "task_radius": torch.full((batch,), self.task_radius, device=boxes.device),
+            "arena_size": torch.full((batch,), self.arena_size, device=boxes.device),
             "pos": self.positions(),
             "vel": self.velocities(),
             "tasks": self.task_positions(),

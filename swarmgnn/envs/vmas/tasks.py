@@ -138,8 +138,9 @@ class NavigationTask(VmasGraphSettings):
 
 @dataclass
 class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
-    """Task allocation in clutter; `max_steps` defaults to 200, a placeholder until it is calibrated
-    against the experts. Actions are continuous forces by default (the paper's), grid pushes with
+    """Task allocation in clutter; `max_steps` defaults to 50, where the greedy nearest-task
+    controller completes at most 80% of the tasks (7.4 of 10) and the assignment expert more (8.3).
+    Actions are continuous forces by default (the paper's), grid pushes with
     `continuous_actions: false`."""
 
     continuous_actions: bool = setting(
@@ -148,7 +149,7 @@ class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
     name: ClassVar[str] = "task_allocation"
     description: ClassVar[str] = "VMAS: robots visit tasks (each pays once, to the first robot) among box obstacles"
     scenario_class: ClassVar[type] = TaskAllocation
-    spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 200, "n_agents": 3}
+    spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 50, "n_agents": 3}
 
 
 VMAS_TASKS = (GoToPositionTask, FlockingTask, ObstacleAvoidanceTask, NavigationTask, TaskAllocationTask)
