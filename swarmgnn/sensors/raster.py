@@ -23,8 +23,6 @@ up into the result `[M, 3, H, W]` float32, the one allocation proportional to M.
 
 from __future__ import annotations
 
-import warnings
-
 import torch
 from torch import Tensor
 
@@ -59,33 +57,66 @@ def _overlapping(layer: Layer, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[f
     return pairs[:, 0], pairs[:, 1]
 
 
-def _pair_ids(layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor, shape: Tensor, ids: Tensor) -> Tensor:
-    """[P, H, W]: `ids[p]` where a pixel centre of image `image[p]` lies inside shape `shape[p]`
-    of `layer`, else 0; pixel columns at `x` [M, W], rows at `y` [M, H] of the M images of
-    environments `env`."""
+def _windows(
+    layer: Layer, env: Tensor, x: Tensor, y: Tensor, image: Tensor, shape: Tensor, pitch: tuple[float, float]
+) -> tuple[Tensor, Tensor]:
+    """The pixels each pair tests: rows `[P, h]` and columns `[P, w]` of image `image[p]`, a window
+    over shape `shape[p]`'s bounding box with a pixel of slack on every side (indices clamped into
+    the image; a clamped index repeats a pixel, which changes nothing). One window size per call,
+    the largest the pairs need; the whole image where that reaches its size."""
+    height, width = y.shape[1], x.shape[1]
     dtype = x.dtype
     scene_env = env[image]
     centre = layer.centre[scene_env, shape].to(dtype)  # [P, 2]
-    dx = x[image] - centre[:, 0, None]  # [P, W]
-    dy = y[image] - centre[:, 1, None]  # [P, H]
+    half = _shape_extent(layer, dtype)[scene_env, shape]  # [P, 2]
+    sx, sy = pitch
+    first_col = torch.floor((centre[:, 0] - half[:, 0] - x[image, 0]) / sx).long() - 1
+    first_row = torch.floor((y[image, 0] - centre[:, 1] - half[:, 1]) / sy).long() - 1
+    w = min(width, int(torch.ceil(2 * half[:, 0].max() / sx)) + 3)
+    h = min(height, int(torch.ceil(2 * half[:, 1].max() / sy)) + 3)
+    cols = torch.arange(w, device=x.device) + (first_col[:, None] if w < width else 0)
+    rows = torch.arange(h, device=x.device) + (first_row[:, None] if h < height else 0)
+    return rows.clamp_(0, height - 1).expand(len(image), h), cols.clamp_(0, width - 1).expand(len(image), w)
+
+
+def _pair_ids(
+    layer: Layer,
+    env: Tensor,
+    x: Tensor,
+    y: Tensor,
+    image: Tensor,
+    shape: Tensor,
+    ids: Tensor,
+    rows: Tensor,
+    cols: Tensor,
+) -> Tensor:
+    """[P, h, w]: `ids[p]` where the centre of pixel (`rows[p, i]`, `cols[p, j]`) of image
+    `image[p]` lies inside shape `shape[p]` of `layer`, else 0; pixel columns at `x` [M, W], rows
+    at `y` [M, H] of the M images of environments `env`."""
+    dtype = x.dtype
+    scene_env = env[image]
+    centre = layer.centre[scene_env, shape].to(dtype)  # [P, 2]
+    dx = x[image].gather(1, cols) - centre[:, 0, None]  # [P, w]
+    dy = y[image].gather(1, rows) - centre[:, 1, None]  # [P, h]
     if isinstance(layer, Circles):
         r2 = layer.radius[scene_env, shape].to(dtype).square()
         inside = (dy.square()[:, :, None] + dx.square()[:, None, :]) <= r2[:, None, None]
         return torch.where(inside, ids[:, None, None], 0)
     half = layer.half_size[scene_env, shape].to(dtype)  # [P, 2]
     in_x = dx.abs() <= half[:, 0, None]
-    rows = (dy.abs() <= half[:, 1, None]).to(ids.dtype) * ids[:, None]  # [P, H]: the id in rows inside
-    return rows[:, :, None] * in_x[:, None, :]
+    in_rows = (dy.abs() <= half[:, 1, None]).to(ids.dtype) * ids[:, None]  # [P, h]: the id in rows inside
+    return in_rows[:, :, None] * in_x[:, None, :]
 
 
 def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], max_elements: int) -> Tensor:
     """[M, 3, H, W] float32: M images, image m of environment `env[m]` with pixel columns
     centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width, height) apart.
 
-    Drawn in chunks of `max(1, max_elements // (H * W))` images, and within a chunk the
-    (image, shape) pairs of each layer tested in passes of as many pairs. Per pixel the chunk
-    keeps 0 (background) or 1 + the drawing-order index of the topmost shape found so far (the
-    largest wins, as later shapes have larger ones), then looks its colour up."""
+    Drawn in chunks of `max(1, max_elements // (H * W))` images. Within a chunk the (image,
+    shape) pairs of each layer are tested in passes of `max_elements // (H * W)` pairs, each pair
+    on the pixels of a window over its shape's bounding box (`_windows`). Per pixel the chunk keeps
+    0 (background) or 1 + the drawing-order index of the topmost shape found so far (the largest
+    wins, as later shapes have larger ones), then looks its colour up."""
     if max_elements < 1:
         raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
     m, h, w = env.shape[0], y.shape[1], x.shape[1]
@@ -103,15 +134,16 @@ def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, f
     out = torch.empty(m, 3, h * w, dtype=torch.float32, device=x.device)
     for c, start in enumerate(range(0, m, step)):
         stop = min(m, start + step)
-        top = torch.zeros(stop - start, h * w, dtype=index_dtype, device=x.device)
+        top = torch.zeros((stop - start) * h * w, dtype=index_dtype, device=x.device)
         for layer, images, shapes, ids, bounds in layers:
             for low in range(bounds[c], bounds[c + 1], step):
                 part = slice(low, min(bounds[c + 1], low + step))
-                found = _pair_ids(layer, env, x, y, images[part], shapes[part], ids[part]).view(-1, h * w)
-                with warnings.catch_warnings():  # index_reduce_ is marked beta
-                    warnings.filterwarnings("ignore", message="index_reduce", category=UserWarning)
-                    top.index_reduce_(0, images[part] - start, found, "amax")
-        index = top.long()[:, None, :].expand(-1, 3, -1)
+                image, shape = images[part], shapes[part]
+                rows, cols = _windows(layer, env, x, y, image, shape, pitch)
+                found = _pair_ids(layer, env, x, y, image, shape, ids[part], rows, cols)
+                pixel = ((image - start) * (h * w))[:, None, None] + rows[:, :, None] * w + cols[:, None, :]
+                top.scatter_reduce_(0, pixel.reshape(-1), found.reshape(-1), "amax")
+        index = top.view(stop - start, h * w).long()[:, None, :].expand(-1, 3, -1)
         torch.gather(palette[env[start:stop]], 2, index, out=out[start:stop])
     return out.view(m, 3, h, w)
 
