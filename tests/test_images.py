@@ -182,6 +182,9 @@ def test_shapes_dtype_range_and_passes_give_the_same_images(b, n, size, dtype):
     assert crops.min() >= 0 and crops.max() <= 1
     for max_elements in (1, size * size * 3, 50_000):
         assert torch.equal(robot_crops(scene, pos, fov=0.8, size=size, max_elements=max_elements), crops)
+    # uint8 crops are the float crops' colours rounded to 0..255.
+    as_bytes = robot_crops(scene, pos, fov=0.8, size=size, dtype=torch.uint8)
+    assert as_bytes.dtype == torch.uint8 and torch.equal(as_bytes, (crops * 255).round().to(torch.uint8))
     view = render_scene(scene, size, (-1.0, 1.0, -1.0, 1.0))
     assert view.shape == (b, 3, size, size) and view.dtype == torch.float32
     assert torch.equal(render_scene(scene, size, (-1.0, 1.0, -1.0, 1.0), max_elements=1), view)
@@ -202,6 +205,7 @@ def test_bad_input_is_a_config_error():
         (lambda: robot_crops(scene, pos, 0.0), "fov"),
         (lambda: robot_crops(scene, pos, 1.0, 0), "size"),
         (lambda: robot_crops(scene, pos, 1.0, max_elements=0), "max_elements"),
+        (lambda: robot_crops(scene, pos, 1.0, dtype=torch.int32), "dtype"),
         (lambda: render_scene(scene, 8, (1.0, 0.0, 0.0, 1.0)), "extent"),
         (lambda: Circles(pos, torch.ones(2, 2), torch.ones(2, 1, 3), torch.ones(2, 1, dtype=torch.bool)), "radius"),
         (lambda: Boxes.of(pos, (0.1, 0.1), RED, torch.ones(2, 1)), "visible"),

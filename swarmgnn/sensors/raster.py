@@ -1,6 +1,7 @@
 """A batched rasterizer for `Scene`s: robot-centred crops for image observations, full views for videos.
 
-Images are world-aligned RGB, float32 in [0, 1], `[..., 3, H, W]`. Row 0 is the top of the
+Images are world-aligned RGB, float32 in [0, 1] (or uint8 in 0..255: `dtype=torch.uint8`, the
+colours rounded), `[..., 3, H, W]`. Row 0 is the top of the
 view (the largest y) and rows go down in world y; column 0 is the left (the smallest x). Pixel
 (i, j) of a view whose top-left corner is (x0, y1) and whose pixels are `sx` wide and `sy` high
 has its centre at
@@ -12,13 +13,14 @@ test (`Circles`, `Boxes`) its centre passes, else the background.
 
 The M images (B x N crops, or B views) are drawn with no Python loop over robots or
 environments. For each layer the (image, shape) pairs whose bounding boxes reach an image are
-found first, and only those pairs are tested pixel by pixel. Images are drawn in chunks of
-`max(1, max_elements // (H * W))` images, and each chunk's pairs of a layer are tested in passes
-of as many pairs (`max_elements` = `MAX_ELEMENTS` = 2^18 by default: 64 crops of 64 x 64), so no
-temporary holds more than `max(max_elements, H * W)` pixel entries (1 MiB per float32 temporary
-by default) however many shapes overlap. Per pixel a chunk keeps the id of the topmost shape
-found so far (int16; the largest id wins: `index_reduce_` with `amax`), then looks the colours
-up into the result `[M, 3, H, W]` float32, the one allocation proportional to M.
+found first, and each pair is tested on the pixels of a window over its shape's bounding box
+only. Images are drawn in chunks of `max(1, max_elements // (H * W))` images (`max_elements` =
+`MAX_ELEMENTS` = 2^20 by default: 256 crops of 64 x 64), and each chunk's pairs of a layer are
+tested in passes of `max(1, max_elements // window pixels)` pairs, so no temporary holds more
+than `max(max_elements, H * W)` pixel entries (4 MiB per float32 temporary by default) however
+many shapes overlap. Per pixel a chunk keeps the id of the topmost shape found so far (int16;
+the largest id wins: `scatter_reduce_` with `amax`), then looks the colours up into the result
+`[M, 3, H, W]`, the one allocation proportional to M.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from torch import Tensor
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.sensors.scene import Circles, Layer, Scene
 
-MAX_ELEMENTS = 1 << 18
+MAX_ELEMENTS = 1 << 20
 
 
 def _shape_extent(layer: Layer, dtype: torch.dtype) -> Tensor:
@@ -108,19 +110,31 @@ def _pair_ids(
     return in_rows[:, :, None] * in_x[:, None, :]
 
 
-def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], max_elements: int) -> Tensor:
-    """[M, 3, H, W] float32: M images, image m of environment `env[m]` with pixel columns
-    centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width, height) apart.
+def _draw(
+    scene: Scene,
+    env: Tensor,
+    x: Tensor,
+    y: Tensor,
+    pitch: tuple[float, float],
+    max_elements: int,
+    dtype: torch.dtype = torch.float32,
+) -> Tensor:
+    """[M, 3, H, W] `dtype` (float32 in [0, 1] or uint8): M images, image m of environment `env[m]`
+    with pixel columns centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width,
+    height) apart.
 
     Drawn in chunks of `max(1, max_elements // (H * W))` images. Within a chunk the (image,
-    shape) pairs of each layer are tested in passes of `max_elements // (H * W)` pairs, each pair
-    on the pixels of a window over its shape's bounding box (`_windows`). Per pixel the chunk keeps
-    0 (background) or 1 + the drawing-order index of the topmost shape found so far (the largest
-    wins, as later shapes have larger ones), then looks its colour up."""
+    shape) pairs of each layer are tested on windows over their shapes' bounding boxes
+    (`_windows`: one window size for the layer's pairs of the chunk), in passes of
+    `max(1, max_elements // window pixels)` pairs. Per pixel the chunk keeps 0 (background) or
+    1 + the drawing-order index of the topmost shape found so far (the largest wins, as later
+    shapes have larger ones), then looks its colour up."""
     if max_elements < 1:
         raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
+    if dtype not in (torch.float32, torch.uint8):
+        raise ConfigError("dtype", f"must be torch.float32 or torch.uint8, got {dtype}")
     m, h, w = env.shape[0], y.shape[1], x.shape[1]
-    step = max(1, max_elements // (h * w))  # images per chunk and pairs per pass
+    step = max(1, max_elements // (h * w))  # images per chunk
     index_dtype = torch.int16 if scene.shape_count() < torch.iinfo(torch.int16).max else torch.int32
     chunk_starts = torch.arange(0, m + step, step, device=x.device).clamp_(max=m)
     layers = []  # per layer: its pairs, their ids and where each chunk's pairs start
@@ -131,16 +145,23 @@ def _draw(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, f
         layers.append((layer, images, shapes, ids, torch.searchsorted(images, chunk_starts).tolist()))
         first += layer.shape_count()
     palette = scene.palette().transpose(1, 2)  # [B, 3, 1 + shapes]
-    out = torch.empty(m, 3, h * w, dtype=torch.float32, device=x.device)
+    if dtype == torch.uint8:
+        palette = (palette * 255).round_().to(torch.uint8)
+    out = torch.empty(m, 3, h * w, dtype=dtype, device=x.device)
     for c, start in enumerate(range(0, m, step)):
         stop = min(m, start + step)
         top = torch.zeros((stop - start) * h * w, dtype=index_dtype, device=x.device)
         for layer, images, shapes, ids, bounds in layers:
-            for low in range(bounds[c], bounds[c + 1], step):
-                part = slice(low, min(bounds[c + 1], low + step))
-                image, shape = images[part], shapes[part]
-                rows, cols = _windows(layer, env, x, y, image, shape, pitch)
-                found = _pair_ids(layer, env, x, y, image, shape, ids[part], rows, cols)
+            if bounds[c] == bounds[c + 1]:
+                continue
+            chunk = slice(bounds[c], bounds[c + 1])
+            all_rows, all_cols = _windows(layer, env, x, y, images[chunk], shapes[chunk], pitch)
+            per_pass = max(1, max_elements // (all_rows.shape[1] * all_cols.shape[1]))
+            for low in range(0, bounds[c + 1] - bounds[c], per_pass):
+                part = slice(low, low + per_pass)
+                image, shape = images[chunk][part], shapes[chunk][part]
+                rows, cols = all_rows[part], all_cols[part]
+                found = _pair_ids(layer, env, x, y, image, shape, ids[chunk][part], rows, cols)
                 pixel = ((image - start) * (h * w))[:, None, None] + rows[:, :, None] * w + cols[:, None, :]
                 top.scatter_reduce_(0, pixel.reshape(-1), found.reshape(-1), "amax")
         index = top.view(stop - start, h * w).long()[:, None, :].expand(-1, 3, -1)
@@ -155,12 +176,19 @@ def _pixel_offsets(width: float, pixels: int, dtype: torch.dtype, device: torch.
 
 
 def robot_crops(
-    scene: Scene, centres: Tensor, fov: float, size: int = 64, *, max_elements: int = MAX_ELEMENTS
+    scene: Scene,
+    centres: Tensor,
+    fov: float,
+    size: int = 64,
+    *,
+    max_elements: int = MAX_ELEMENTS,
+    dtype: torch.dtype = torch.float32,
 ) -> Tensor:
     """Square world-aligned crops of `scene`, one centred on each robot.
 
     centres [B, N, 2]: the robots' positions; `fov`: the world width (and height) a crop covers;
-    `size`: its pixels per side. Returns [B, N, 3, size, size] float32 in [0, 1]: crop (b, n)
+    `size`: its pixels per side. Returns [B, N, 3, size, size] float32 in [0, 1] (or uint8 with
+    `dtype=torch.uint8`): crop (b, n)
     shows environment b with pixel (0, 0) at world (-fov/2, +fov/2) from robot n, so pixel
     (i, j) has its centre at x = (cx - fov/2) + (j + 0.5) * fov / size and
     y = (cy + fov/2) - (i + 0.5) * fov / size for the robot at (cx, cy). Computed in the scene's
@@ -173,15 +201,15 @@ def robot_crops(
     if size < 1:
         raise ConfigError("size", f"must be an integer >= 1, got {size}")
     b, n, _ = centres.shape
-    dtype, device = scene.dtype, scene.device
-    flat = centres.reshape(b * n, 2).to(dtype)
+    coords, device = scene.dtype, scene.device
+    flat = centres.reshape(b * n, 2).to(coords)
     env = torch.arange(b, device=device).repeat_interleave(n)  # [B * N]
-    offsets = _pixel_offsets(fov, size, dtype, device)  # [size]
+    offsets = _pixel_offsets(fov, size, coords, device)  # [size]
     left = flat[:, 0, None] - fov / 2
     top = flat[:, 1, None] + fov / 2
     x = left + offsets  # [B * N, size]
     y = top - offsets  # [B * N, size]
-    return _draw(scene, env, x, y, (fov / size, fov / size), max_elements).view(b, n, 3, size, size)
+    return _draw(scene, env, x, y, (fov / size, fov / size), max_elements, dtype).view(b, n, 3, size, size)
 
 
 def render_scene(

@@ -441,8 +441,8 @@ class TaskAllocation(BaseScenario):
         of `scene()` centred on it, `image_fov` wide (`sensors.raster.robot_crops`); else nothing."""
         if not self.image_obs:
             return {}
-        crops = robot_crops(self.scene(), self.positions(), self.image_fov, self.image_size)
-        return {"agent_image": (crops * 255).round_().to(torch.uint8)}
+        crops = robot_crops(self.scene(), self.positions(), self.image_fov, self.image_size, dtype=torch.uint8)
+        return {"agent_image": crops}
 
     def done(self) -> Tensor:
         """`[B]` every task completed."""
