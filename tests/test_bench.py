@@ -29,6 +29,7 @@ TINY = {
     "models": {"sizes": (10,), "depths": (1,), "overhead_sizes": (20,), "seconds": 0.0},
     "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,), "expert_sizes": ((2, 10),)},
     "render": {"sizes": (2,), "seconds": 0.05},
+    "task_allocation": {"sizes": (2,), "seconds": 0.05},
 }
 PLOTS = {"graphs", "models"}
 
@@ -61,6 +62,7 @@ def _nested_keys(results: dict) -> dict[str, set[str]]:
         "models",
         "flocking",
         "render",
+        "task_allocation",
     ],
 )
 def test_tiny_run_has_the_full_runs_keys_and_writes_its_files(bench, tmp_path):
@@ -175,6 +177,7 @@ def test_int_list():
         (["models", "--depths", "1,-2"], "--depths"),
         (["flocking", "--seconds", "-1"], "--seconds"),
         (["render", "--sizes", "0"], "--sizes"),
+        (["task_allocation", "--threads", "0"], "--threads"),
         (["dqn", "--out", "results.md"], "--out"),
     ],
 )

@@ -229,3 +229,29 @@ def render(
         _fail(err)
     given = {"seconds": seconds, "sizes": sizes, "threads": threads}
     _run("render", quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)
+
+
+@bench_app.command("task_allocation")
+def task_allocation(
+    quick: Quick = False,
+    out: Annotated[Path, _out("task_allocation")] = Path("docs/results/bench_task_allocation.json"),
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget per measured loop ({_default('task_allocation', 'seconds', ' s')})"),
+    ] = None,
+    sizes: Annotated[
+        str | None, typer.Option(help=f"numbers of environments B ({_default('task_allocation', 'sizes')})")
+    ] = None,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """task_allocation env steps/s (step + graph) with graph vs image observations at each B."""
+    try:
+        _check_out(out)
+        opts = settings(
+            "task_allocation", quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes")
+        )
+        _at_least_one(threads, "--threads")
+    except SwarmgnnError as err:
+        _fail(err)
+    given = {"seconds": seconds, "sizes": sizes, "threads": threads}
+    _run("task_allocation", quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)

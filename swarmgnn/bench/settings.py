@@ -45,6 +45,7 @@ FULL: dict[str, dict[str, Any]] = {
         "expert_sizes": ((64, 100), (1, 1_000), (16, 1_000), (1, 10_000), (1, 100_000)),
     },
     "render": {"sizes": (64, 256), "seconds": 5.0},
+    "task_allocation": {"sizes": (64, 256), "seconds": 5.0},
 }
 
 QUICK: dict[str, dict[str, Any]] = {
@@ -64,6 +65,7 @@ QUICK: dict[str, dict[str, Any]] = {
         "expert_sizes": ((64, 100), (1, 1_000)),
     },
     "render": {"sizes": (64, 256), "seconds": 0.5},
+    "task_allocation": {"sizes": (64, 256), "seconds": 0.5},
 }
 
 BENCHES = tuple(FULL)
