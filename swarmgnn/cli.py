@@ -152,7 +152,9 @@ def eval_cmd(
     episodes: Annotated[int, typer.Option(help="episodes per team size (run in parallel)")] = 100,
     agents: Annotated[str | None, typer.Option(help="team sizes, e.g. 5,9,12,50 (default: the run's)")] = None,
     policy: Annotated[str, typer.Option(help="trained, or a registered expert (swarmgnn list)")] = "trained",
-    baselines: Annotated[bool, typer.Option(help="also run random, idle and goal_seeking for comparison")] = True,
+    baselines: Annotated[
+        bool, typer.Option(help="also run the task's baselines (random, idle, goal_seeking for the swarm tasks)")
+    ] = True,
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint file (default RUN/checkpoints/last.pt)")] = None,
     seed: Annotated[int, typer.Option(help="evaluation seed")] = 10_000,
     name: Annotated[str | None, typer.Option(help="file name under RUN/eval/ (default from the policy)")] = None,
@@ -163,7 +165,8 @@ def eval_cmd(
 ) -> None:
     """Mean and 95% CI of team return and task metrics per team size; JSON + table."""
     from swarmgnn.experiment.config import config_from_dict, merge, parse_overrides
-    from swarmgnn.experiment.evaluate import BASELINES, TRAINED, evaluate
+    from swarmgnn.experiment.evaluate import TRAINED, evaluate
+    from swarmgnn.experiment.evaluate import baselines as task_baselines
     from swarmgnn.experiment.layout import RunLayout, check_output, write_output
     from swarmgnn.experiment.train import load_run_config
     from swarmgnn.experts import EXPERTS
@@ -190,7 +193,7 @@ def eval_cmd(
         check_output(out_path, "run")
         policies = [policy]
         if baselines:
-            policies += [p for p in BASELINES if p != policy]
+            policies += [p for p in task_baselines(cfg) if p != policy]
         results = evaluate(cfg, run, policies, team_sizes, episodes, seed=seed, checkpoint=checkpoint)
         write_output(out_path, "run", lambda f: f.write(json.dumps(results, indent=2).encode()))
     _print_eval(results)

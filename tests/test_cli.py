@@ -126,6 +126,12 @@ def test_render_draws_a_tiny_run_of_every_task(task, tmp_path):
     frames = iio.imread(gif, index=None)
     assert frames.shape[0] == steps and frames.shape[-1] == 3
     assert len({frame.tobytes() for frame in frames}) == steps  # every step drawn (the title changes at least)
+    # Every task evaluates beside its own baselines, normalized by its normalizing expert.
+    assert main(["eval", str(run), "--episodes", "2"]) == 0
+    results = json.loads((run / "eval" / "trained.json").read_text())["sizes"]["3"]
+    options = TASKS.get(task)
+    assert list(results) == ["trained", *options.baselines]
+    assert results[options.normalizing_expert]["normalized_return"] == pytest.approx(1.0)
 
 
 def test_list_names_every_registry():

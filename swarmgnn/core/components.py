@@ -25,6 +25,10 @@ class TaskConfig(Config):
     (a property where the options choose it: the VMAS tasks' `continuous_actions`)."""
 
     action_type: ClassVar[str] = "discrete"
+    # The experts `swarmgnn eval` runs beside a policy, and the one whose return is 1 in the
+    # normalized return (idle is 0).
+    baselines: ClassVar[tuple[str, ...]] = ("random", "idle", "goal_seeking")
+    normalizing_expert: ClassVar[str] = "goal_seeking"
     spec_defaults: ClassVar[dict[str, Any]] = {}  # the task's defaults of the common settings (topology, ...)
 
     def check_task(self, spec: Any, path: str) -> None:

@@ -20,9 +20,12 @@ from swarmgnn.experiment.stats import mean_ci, normalized
 
 Policy = Callable[[Observation, TeamEnv], Tensor]
 TRAINED = "trained"
-# The baselines `swarmgnn eval` runs beside a policy; the normalized return maps idle to 0, goal-seeking to 1.
-BASELINES = ("random", "idle", "goal_seeking")
-NORMALIZED_ZERO, NORMALIZED_ONE = "idle", "goal_seeking"
+NORMALIZED_ZERO = "idle"  # the normalized return maps idle to 0 and the task's normalizing expert to 1
+
+
+def baselines(config: ExperimentConfig) -> tuple[str, ...]:
+    """The experts `swarmgnn eval` runs beside a policy on the config's task (the task's `baselines`)."""
+    return type(config.task.options).baselines
 
 
 def greedy_policy(net: nn.Module) -> Policy:
@@ -121,8 +124,9 @@ def evaluate(
     """Evaluate each policy at each team size on `episodes` episodes with the same seeds.
 
     Returns `{"sizes": {N: {policy: {"team_return": {mean, ci95, ...}, "metric/...": ...,
-    "normalized_return": ...}}}}`; the normalized return (idle = 0, goal-seeking = 1) is
-    given when both baselines are among the policies. Runs with the config's torch thread
+    "normalized_return": ...}}}}`; the normalized return (idle = 0, the task's
+    `normalizing_expert` = 1: goal-seeking for the swarm tasks) is given when both are among the
+    policies. Runs with the config's torch thread
     count, as training does (small batched tensors run faster on one thread here).
     """
     torch.set_num_threads(config.threads)
@@ -148,9 +152,10 @@ def evaluate(
             values = run_episodes(env, policy, seed)
             per_policy[name] = {("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()}
             per_policy[name]["_returns"] = values["episode_return"]
-        if NORMALIZED_ZERO in per_policy and NORMALIZED_ONE in per_policy:
+        reference = type(config.task.options).normalizing_expert
+        if NORMALIZED_ZERO in per_policy and reference in per_policy:
             zero = per_policy[NORMALIZED_ZERO]["team_return"]["mean"]
-            one = per_policy[NORMALIZED_ONE]["team_return"]["mean"]
+            one = per_policy[reference]["team_return"]["mean"]
             for stats in per_policy.values():
                 stats["normalized_return"] = normalized(stats["team_return"]["mean"], zero, one)
         for stats in per_policy.values():

@@ -6,7 +6,7 @@ sweep file's team sizes (as `swarmgnn eval` runs it), one JSON file per trial, a
       episodes: 100
       agents: [5, 9, 12, 50]      # team sizes (default: the trial's own); the trial's own is always run
       checkpoint: best            # the validated best.pt where the run kept one, else last.pt; or last
-      experts: [obstacle_avoiding]  # run beside trained, random, idle and goal_seeking
+      experts: [obstacle_avoiding]  # run beside trained and the task's baselines
 
 The file is RUN/eval/sweep.json. It is written once the trial is finished and kept while it holds
 the spec it was run with and is newer than the checkpoint it evaluated; otherwise the next
@@ -40,7 +40,7 @@ class SweepEval(Config):
     episodes: int = setting(100, "episodes per team size (run in parallel)", ge=1, le=100_000)
     agents: tuple[int, ...] = setting((), "team sizes to evaluate at, besides the trial's own", ge=1, le=10_000)
     checkpoint: str = setting("best", "best (validated best.pt where kept, else last.pt) or last", choices=CHECKPOINTS)
-    experts: tuple[str, ...] = setting((), "registered experts run beside trained, random, idle and goal_seeking")
+    experts: tuple[str, ...] = setting((), "registered experts run beside trained and the task's baselines")
     seed: int = setting(10_000, "evaluation seed (the same episodes for every policy and trial)", ge=0, le=2**32 - 1)
 
     def check(self, path: str) -> None:
@@ -101,10 +101,11 @@ def needs_eval(spec: SweepEval | None, config: ExperimentConfig, run_dir: Path) 
 def evaluate_trial(spec: SweepEval, config: ExperimentConfig, run_dir: Path) -> dict[str, Any]:
     """Evaluate the finished trial in `run_dir`; writes and returns RUN/eval/sweep.json
     (`swarmgnn eval`'s results, with the spec and checkpoint it was run with)."""
-    from swarmgnn.experiment.evaluate import BASELINES, TRAINED, evaluate
+    from swarmgnn.experiment.evaluate import TRAINED, baselines, evaluate
     from swarmgnn.experiment.files import write_atomic
 
-    policies = [TRAINED, *BASELINES, *(e for e in spec.experts if e not in BASELINES)]
+    standard = baselines(config)
+    policies = [TRAINED, *standard, *(e for e in spec.experts if e not in standard)]
     checkpoint = checkpoint_path(spec, run_dir)
     results = evaluate(
         config, run_dir, policies, team_sizes(spec, config), spec.episodes, seed=spec.seed, checkpoint=checkpoint

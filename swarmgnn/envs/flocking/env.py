@@ -261,6 +261,8 @@ class PointFlockingTask(TaskConfig):
     name: ClassVar[str] = "point_flocking"
     description: ClassVar[str] = "CoRL'19 point-mass flocking (pure torch): align velocities, delayed K-hop levels"
     action_type: ClassVar[str] = "continuous"
+    baselines: ClassVar[tuple[str, ...]] = ("random", "idle", "flocking_central")
+    normalizing_expert: ClassVar[str] = "flocking_central"
     spec_defaults: ClassVar[dict[str, Any]] = {"topology": "radius", "comm_range": 1.0, "max_steps": 1000}
 
     levels: int = setting(3, "K, levels of delayed multi-hop aggregation", ge=1, le=64)

@@ -147,6 +147,8 @@ class TaskAllocationTask(TaskAllocationOptions, VmasGraphSettings):
         True, "each robot acts with a force in [-u_range, u_range]^2 (false: one of the 9 grid pushes)"
     )
     name: ClassVar[str] = "task_allocation"
+    baselines: ClassVar[tuple[str, ...]] = ("random", "idle", "nearest_task", "assignment")
+    normalizing_expert: ClassVar[str] = "assignment"
     description: ClassVar[str] = "VMAS: robots visit tasks (each pays once, to the first robot) among box obstacles"
     scenario_class: ClassVar[type] = TaskAllocation
     spec_defaults: ClassVar[dict[str, Any]] = {"max_steps": 50, "n_agents": 3}
