@@ -445,3 +445,21 @@ def test_default_step_limit_separates_greedy_from_the_assignment_expert():
     assert env().max_steps == 50
     greedy, assignment = (_mean_completed(name, env()) for name in ("nearest_task", "assignment"))
     assert greedy <= 8.0 and assignment >= greedy + 0.5
+
+
+def test_closed_tasks_send_no_edges_in_the_graph():
+    env = _env(n_agents=2, num_envs=2)
+    obs = env.reset(seed=0)
+    s = env.scenario
+    t, o = s.num_tasks, s.num_obstacles
+    nodes = 2 + t + o  # per environment: robots, then tasks, then boxes
+    full = env.graph_builder(obs)
+    assert full.num_edges == 2 * (2 * 1 + (t + o) * 2)  # robot pairs and every landmark -> robot
+    s.task_open[1, 0] = False  # env 1 closes task 0
+    obs = env.step(torch.zeros(2, 2, dtype=torch.long)).obs
+    assert obs["landmark_visible"].tolist() == [[True] * (t + o), [False] + [True] * (t + o - 1)]
+    graph = env.graph_builder(obs)
+    closed = nodes + 2  # env 1's first task node
+    assert graph.num_edges == full.num_edges - 2 and not bool((graph.edge_index[0] == closed).any())
+    assert graph.num_nodes == full.num_nodes  # the node stays (features: active 0)
+    assert graph.x[closed, 4 + 2].item() == 0.0

@@ -23,7 +23,9 @@ class EntityGraphBuilder:
     """Builds a `GraphBatch` from an observation with robots and (optionally) landmarks.
 
     The observation holds `agent_x [B, N, Fa]`, `agent_pos [B, N, 2]` and, where the task
-    has landmarks, `landmark_x [B, L, Fl]`, `landmark_pos [B, L, 2]`.
+    has landmarks, `landmark_x [B, L, Fl]`, `landmark_pos [B, L, 2]`, and optionally
+    `landmark_visible [B, L]` (bool): a hidden landmark keeps its node but sends no edges (task
+    allocation's closed tasks).
 
     Node features are `[agent features | landmark features | is_robot, is_landmark]`
     (zeros in the block a node does not have), plus the robot's index when
@@ -106,6 +108,10 @@ class EntityGraphBuilder:
         else:
             edge_index = self._edges_by_distance(agent_pos, landmark_pos, nodes_per_env)
             _, batch, node_type, agent_index = _fixed_layout(b, n, n_landmarks, str(device), with_full_edges=False)
+        visible = obs.get("landmark_visible")
+        if visible is not None and n_landmarks and not bool(visible.all()):
+            edge_index = _drop_hidden_landmarks(edge_index, visible, n, nodes_per_env)
+            complete_team = None
         flat_pos = pos.reshape(b * nodes_per_env, 2)
         return GraphBatch(
             x=x.reshape(b * nodes_per_env, -1),
@@ -147,6 +153,18 @@ class EntityGraphBuilder:
             dst = torch.cat([dst, l_dst])
         offset = env * nodes_per_env
         return torch.stack([src + offset, dst + offset])
+
+
+def _drop_hidden_landmarks(edge_index: Tensor, visible: Tensor, n: int, nodes_per_env: int) -> Tensor:
+    """`edge_index [2, E]` without the edges whose source is a landmark hidden by `visible [B, L]`
+    (landmark l of environment b is node b * nodes_per_env + n + l)."""
+    src = edge_index[0]
+    env = torch.div(src, nodes_per_env, rounding_mode="floor")
+    local = src - env * nodes_per_env
+    from_landmark = local >= n
+    keep = ~from_landmark
+    keep[from_landmark] = visible[env[from_landmark], local[from_landmark] - n]
+    return edge_index[:, keep]
 
 
 def _sensing_pairs(landmark_pos: Tensor, agent_pos: Tensor, sensing_range: float) -> tuple[Tensor, Tensor, Tensor]:

@@ -38,12 +38,12 @@ then it is closed for the rest of the episode.
   touching), `robot_collisions` (robot pairs touching).
 - Graph observations: robots are agent nodes with `[pos, vel]` (`observation(agent)`); tasks and
   boxes are landmark nodes (`landmark_features`) with `[is_task, is_box, active, size_x,
-  size_y]`: `active` is 0 for a closed task (it keeps its node and position so the layout and
-  sizes stay fixed, and policies and experts ignore it by that flag), 1 for open tasks and
-  boxes; the size is the box's length and width, the task's diameter. With `observe_entities`
-  the VMAS observation adds every task (position relative to the robot, zero when closed, and
-  the open flag) and every box (relative position) for flat-vector policies; the node features
-  then depend on T and O.
+  size_y]`: `active` is 0 for a closed task, 1 for open tasks and boxes; a closed task keeps
+  its node and position (the layout and sizes stay fixed) but is hidden from the graph
+  (`landmark_visible`: it sends no edges) and from the images; the size is the box's length
+  and width, the task's diameter. With `observe_entities` the VMAS observation adds every task
+  (position relative to the robot, zero when closed, and the open flag) and every box (relative
+  position) for flat-vector policies; the node features then depend on T and O.
 - Image observations (`image_obs`): each robot's world-aligned RGB crop `image_fov` wide and
   `image_size` pixels a side, centred on it (`extra_observations`, through `sensors`): white floor,
   grey beyond the arena, red boxes, green open tasks (closed ones vanish), blue robots.
@@ -437,12 +437,16 @@ class TaskAllocation(BaseScenario):
         return Scene(layers)
 
     def extra_observations(self) -> dict[str, Tensor]:
-        """With `image_obs`: `{"agent_image": [B, N, 3, S, S] uint8}`, each robot's world-aligned crop
-        of `scene()` centred on it, `image_fov` wide (`sensors.raster.robot_crops`); else nothing."""
-        if not self.image_obs:
-            return {}
-        crops = robot_crops(self.scene(), self.positions(), self.image_fov, self.image_size, dtype=torch.uint8)
-        return {"agent_image": crops}
+        """`{"landmark_visible": [B, T + O] bool}`: open tasks and every box (closed tasks send no
+        edges in the graph); with `image_obs` also `{"agent_image": [B, N, 3, S, S] uint8}`, each
+        robot's world-aligned crop of `scene()` centred on it, `image_fov` wide
+        (`sensors.raster.robot_crops`)."""
+        boxes = torch.ones(self.world.batch_dim, self.num_obstacles, dtype=torch.bool, device=self.world.device)
+        extra = {"landmark_visible": torch.cat([self.task_open, boxes], dim=1)}
+        if self.image_obs:
+            crops = robot_crops(self.scene(), self.positions(), self.image_fov, self.image_size, dtype=torch.uint8)
+            extra["agent_image"] = crops
+        return extra
 
     def done(self) -> Tensor:
         """`[B]` every task completed."""
