@@ -7,6 +7,7 @@ import copy
 import csv
 import json
 import math
+from pathlib import Path
 
 import pytest
 import ray
@@ -304,3 +305,9 @@ def test_sweep_evaluates_each_trial_at_every_team_size_and_ranks_by_it(local_ray
         assert "5" in t["eval_normalized_return"]
         run_dir = out / "trials" / t["trial"]
         assert (RunLayout(run_dir).eval_dir / "sweep.json").stat().st_mtime_ns > stamps[t["trial"]]
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "sweeps").glob("*.yaml")), ids=str)
+def test_every_committed_sweep_file_validates(path, tmp_path):
+    plan = load_sweep(path, tmp_path / "out")
+    assert plan.trials and all(t.config.task.name for t in plan.trials)

@@ -1,0 +1,17 @@
+# Task allocation, the CNN-vs-GNN paper's comparison: CNN kernel x the paper's 4 channel sets (actor and critic alike).
+# Base: configs/ta_cnn_mappo.yaml (3 robots, 10 tasks, 10 boxes, 50 steps); 96000 transitions per trial, 2 seeds;
+# every finished trial evaluated on 100 episodes beside random, idle, nearest_task and assignment.
+#   swarmgnn sweep sweeps/ta_paper_cnn_arch.yaml --workers 2      # -> runs/sweeps/ta_paper_cnn_arch/
+name: ta_paper_cnn_arch
+base: ../configs/ta_cnn_mappo.yaml
+overrides:
+  train.total_transitions: 96000
+grid:
+  model.options.actor.kernel: [3, 5, 7]
+  model.options.actor.channels: [[8, 8, 8], [16, 16, 16], [16, 16, 8], [64, 32, 16]]
+seeds: [0, 1]
+metric: eval/metric/tasks_completed
+mode: max
+eval:
+  episodes: 100
+  checkpoint: best
