@@ -9,6 +9,8 @@ shows environment 0 of a one-environment batch:
 - their velocities `state["vel"]` as arrows, where the state has them;
 - the goal `state["goal"]` `[B, 2]` or the robots' own goals `state["goals"]` `[B, N, 2]`;
 - the obstacle `state["obstacle"]` `[B, 2]` with `state["obstacle_radius"]` `[B]`;
+- task allocation's tasks `state["tasks"]` `[B, T, 2]` (open ones, `state["task_open"]`, filled;
+  closed ones as rings) and its boxes `state["boxes"]` `[B, O, 2]` of `state["box_size"]`;
 - the communication edges between robots of `env.graph_builder(obs)` (edges to landmark nodes
   are left out).
 
@@ -54,12 +56,20 @@ class Scene:
     obstacle: np.ndarray | None  # [2]
     obstacle_radius: float
     edges: np.ndarray  # [E, 2] robot indices
+    tasks: np.ndarray | None = None  # [T, 2]
+    task_open: np.ndarray | None = None  # [T] bool
+    boxes: np.ndarray | None = None  # [O, 2] centres
+    box_size: np.ndarray | None = None  # [O, 2] lengths along x and y
 
     def points(self) -> np.ndarray:
-        """Every point the view should hold: robots, goals, and the obstacle's extent."""
+        """Every point the view should hold: robots, goals, tasks, and the obstacles' extents."""
         parts = [self.pos]
         if self.goals is not None:
             parts.append(self.goals)
+        if self.tasks is not None:
+            parts.append(self.tasks)
+        if self.boxes is not None and self.box_size is not None:
+            parts += [self.boxes - self.box_size / 2, self.boxes + self.box_size / 2]
         if self.obstacle is not None:
             r = self.obstacle_radius
             parts.append(self.obstacle + np.array([[-r, -r], [r, r]]))
@@ -81,7 +91,22 @@ def scene_of(env: TeamEnv, obs: Observation) -> Scene:
     if "obstacle" in state:
         obstacle = state["obstacle"][0].cpu().double().numpy()
         radius = float(state["obstacle_radius"][0]) if "obstacle_radius" in state else 0.0
-    return Scene(pos, vel, goals, obstacle, radius, robot_edges(env, obs))
+
+    def numpy(key: str) -> np.ndarray | None:
+        return state[key][0].cpu().numpy() if key in state else None
+
+    return Scene(
+        pos,
+        vel,
+        goals,
+        obstacle,
+        radius,
+        robot_edges(env, obs),
+        tasks=numpy("tasks"),
+        task_open=numpy("task_open"),
+        boxes=numpy("boxes"),
+        box_size=numpy("box_size"),
+    )
 
 
 def robot_edges(env: TeamEnv, obs: Observation) -> np.ndarray:
@@ -111,6 +136,13 @@ def draw(scene: Scene, step: int, half: float, robot_radius: float | None, arrow
         ax.scatter(scene.goals[:, 0], scene.goals[:, 1], s=40, marker="*", color="tab:green", zorder=2)
     if scene.obstacle is not None:
         ax.add_patch(plt.Circle(tuple(scene.obstacle), scene.obstacle_radius, color="tab:red", zorder=2))
+    if scene.boxes is not None and scene.box_size is not None:
+        for centre, size in zip(scene.boxes, scene.box_size, strict=True):
+            ax.add_patch(plt.Rectangle(tuple(centre - size / 2), size[0], size[1], color="tab:red", zorder=2))
+    if scene.tasks is not None:
+        is_open = scene.task_open if scene.task_open is not None else np.ones(len(scene.tasks), dtype=bool)
+        ax.scatter(*scene.tasks[is_open].T, s=30, color="tab:green", zorder=2)
+        ax.scatter(*scene.tasks[~is_open].T, s=30, facecolors="none", edgecolors="0.6", zorder=2)
     if robot_radius is not None:
         size = np.full(len(pos), 2 * robot_radius)
         circles = EllipseCollection(
