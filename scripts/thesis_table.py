@@ -40,7 +40,7 @@ def main(root: Path) -> None:
     for name, label in TASKS.items():
         path = root / name / "sweep.json"
         if not path.is_file():
-            lines.append(f"| {label} | not run yet |" + " |" * len(SIZES))
+            lines.append(f"| {label} | no trial finished yet |" + " |" * len(SIZES))
             continue
         trials = json.loads(path.read_text())["trials"]
         for trained in (5, 9, 12):
