@@ -164,7 +164,7 @@ def test_ppo_runs_train_resume_and_evaluate(tmp_path):
         ({"minibatch": 3}, None, "learner.options.minibatch"),
         (None, {"name": "gat_q"}, "model.name"),
         (None, {"name": "actor_critic", "options": {"critic_mode": "central"}}, "model.options.critic_mode"),
-        (None, {"name": "actor_critic", "options": {"actor": {"backbone": "cnn"}}}, "model.options.actor.backbone"),
+        (None, {"name": "actor_critic", "options": {"actor": {"backbone": "resnet"}}}, "model.options.actor.backbone"),
         (None, {"name": "actor_critic", "options": {"head": {"hidden": [-1]}}}, "model.options.head.hidden"),
     ],
 )

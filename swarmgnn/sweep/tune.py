@@ -147,12 +147,21 @@ def _trainable(
     error_file = Path(errors_dir) / f"{name}.txt"
     error_file.unlink(missing_ok=True)
 
+    total = int(trial["config"]["train"]["total_transitions"])
+    last_row: list[dict[str, Any]] = []
+
     def report(row: dict[str, float]) -> None:
         if not math.isnan(row[metric]):
             latest["value"] = row[metric]
         latest["transitions"] = int(row["transitions"])
         values = {tune_key(k): v for k, v in row.items() if k != metric}
-        tune.report({**values, "transitions": int(row["transitions"]), tune_key(metric): latest["value"]})
+        result = {**values, "transitions": int(row["transitions"]), tune_key(metric): latest["value"]}
+        if latest["transitions"] >= total:
+            # The last row goes to Tune once the run (and its evaluation) is complete: a scheduler
+            # that stops the trial on it then cannot cut off the final checkpoint and summary.
+            last_row[:] = [result]
+            return
+        tune.report(result)
 
     try:
         config, run_dir = config_from_dict(trial["config"]), Path(trial["run_dir"])
@@ -161,6 +170,8 @@ def _trainable(
         finished = trial_state(config, run_dir, "trial") == FINISHED
         if spec is not None and finished and needs_eval(spec, config, run_dir):
             evaluate_trial(spec, config, run_dir)
+        if last_row:
+            tune.report(last_row[0])
     except Exception as err:  # recorded as the trial's failure; the other trials go on
         error_file.parent.mkdir(parents=True, exist_ok=True)
         error_file.write_text(traceback.format_exc())
