@@ -11,7 +11,8 @@
 #                 checkpoint (configs/ta_gnn_ippo.yaml, lr 1e-4, 320k transitions). Run folders
 #                 runs/ta/gnn_dagger_sS and runs/ta/gnn_dagger_ppo_sS; the three seeds can run side by side.
 # cnn:            the base CNN policy by MAPPO from scratch (configs/ta_cnn_mappo.yaml, 96k transitions).
-# gnn-ppo:        the base GNN policy by IPPO from scratch (configs/ta_gnn_ippo.yaml, 320k transitions).
+# gnn-ppo:        the base GNN policy by IPPO from scratch (configs/ta_gnn_ippo.yaml, 320k transitions, then
+#                 resumed to 640k).
 # hybrid:         the hybrid CNN + GNN policy by DAgger (configs/ta_hybrid_dagger.yaml, 96k transitions).
 # team:           seed 0's DAgger + PPO policy fine-tuned further with the team's summed reward (320k).
 # eval:           `swarmgnn eval` of every run's best checkpoint on 100 episodes (seed 10000) beside random,
@@ -63,8 +64,11 @@ stage_cnn() {
   train "$RUNS/cnn_mappo_s0" configs/ta_cnn_mappo.yaml train.total_transitions=96000 train.validate_every=16000
 }
 
-stage_gnn-ppo() {
+stage_gnn-ppo() {  # 320k, then continued to 640k
   train "$RUNS/gnn_ippo_s0" configs/ta_gnn_ippo.yaml train.total_transitions=320000 train.validate_every=16000
+  local done
+  done=$(.venv/bin/python -c "import json; print(json.load(open('$RUNS/gnn_ippo_s0/train_summary.json'))['transitions'])")
+  [ "$done" -ge 640000 ] || $SG train --resume "$RUNS/gnn_ippo_s0" --no-progress train.total_transitions=640000
 }
 
 evaluate() {  # RUN NAME [eval options...]
