@@ -63,7 +63,7 @@ from vmas.simulator.utils import Color
 
 from swarmgnn.core.config import Config, setting
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.envs.vmas.swarm import check_alias, metric_values, read_settings, settle_alias
+from swarmgnn.envs.vmas.swarm import TeamMetrics, check_alias, read_settings, settle_alias
 from swarmgnn.sensors.raster import robot_crops
 from swarmgnn.sensors.scene import Boxes, Circles, Scene
 
@@ -215,7 +215,7 @@ def duplicate_pairs(prev_distance: Tensor, distance: Tensor, task_open: Tensor) 
     return (per_task * (per_task - 1) / 2).sum(dim=-1)
 
 
-class TaskAllocation(BaseScenario):
+class TaskAllocation(TeamMetrics, BaseScenario):
     """Robots complete tasks (each once, by the first robot there) among box obstacles.
 
     Settings: `make_world(..., n_agents=R, options=TaskAllocationOptions(...))`, or as keyword
@@ -464,15 +464,3 @@ class TaskAllocation(BaseScenario):
             "obstacle_collisions": (self.obstacle_contacts().sum(dim=-1), "sum"),
             "robot_collisions": (self.robot_contacts().sum(dim=-1) / 2, "sum"),
         }
-
-    def info_metrics(self) -> dict[str, Tensor]:
-        """`step_metrics()` values alone: `{name: [B] float}`."""
-        return metric_values(self.step_metrics())
-
-    def current_metrics(self) -> dict[str, Tensor]:
-        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
-        return self._info
-
-    def info(self, agent: Agent) -> dict[str, Tensor]:
-        """The team's metrics of the current state, `{name: [B] float}`, the same for every agent."""
-        return self._info

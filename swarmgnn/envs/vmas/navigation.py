@@ -22,10 +22,10 @@ from vmas.scenarios.navigation import Scenario as VmasNavigation
 from vmas.simulator.core import Agent, World
 
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.envs.vmas.swarm import metric_values
+from swarmgnn.envs.vmas.swarm import TeamMetrics
 
 
-class Navigation(VmasNavigation):
+class Navigation(VmasNavigation, TeamMetrics):  # VMAS's info() first: info() below extends it
     """`vmas.scenarios.navigation` plus the hooks of a swarmgnn task.
 
     `team_state()` gives `pos`, `vel` `[B, N, 2]` and `goal` in each robot's own goal frame:
@@ -125,11 +125,3 @@ class Navigation(VmasNavigation):
             "final_goal_distance": (distance.mean(dim=-1), "last"),
             "robot_collisions": (touching.sum(dim=(1, 2)).float() / 2, "sum"),
         }
-
-    def info_metrics(self) -> dict[str, Tensor]:
-        """`step_metrics()` values alone: `{name: [B] float}`."""
-        return metric_values(self.step_metrics())
-
-    def current_metrics(self) -> dict[str, Tensor]:
-        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
-        return self._info

@@ -54,9 +54,27 @@ def check_alias(config: Config, name: str, alias: str, path: str) -> None:
         )
 
 
-def metric_values(metrics: dict[str, tuple[Tensor, str]]) -> dict[str, Tensor]:
-    """`{name: (value, mode)}` of `step_metrics()` -> `{name: value}`."""
-    return {name: value for name, (value, _) in metrics.items()}
+class TeamMetrics:
+    """The metric methods of swarmgnn's VMAS scenarios. A scenario gives `step_metrics()` (name ->
+    (`[B]` value, "last" or "sum" over an episode)) and keeps `_info`, the values its post_step (or
+    reset) computed once; `info(agent)` and the adapter read that."""
+
+    _info: dict[str, Tensor]
+
+    def step_metrics(self) -> dict[str, tuple[Tensor, str]]:
+        raise NotImplementedError
+
+    def info_metrics(self) -> dict[str, Tensor]:
+        """`step_metrics()` values alone: `{name: [B] float}`."""
+        return {name: value for name, (value, _) in self.step_metrics().items()}
+
+    def current_metrics(self) -> dict[str, Tensor]:
+        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
+        return self._info
+
+    def info(self, agent: Agent) -> dict[str, Tensor]:
+        """The team's metrics of the current state, `{name: [B] float}`, the same for every agent."""
+        return self._info
 
 
 def grid_offsets(n: int, spacing: float, device: torch.device) -> Tensor:
@@ -126,7 +144,7 @@ def read_settings(scenario: Any, kwargs: dict[str, object], default_agents: int)
     return n_agents
 
 
-class GoToPosition(BaseScenario):
+class GoToPosition(TeamMetrics, BaseScenario):
     """T1: every robot drives to one goal.
 
     Per robot: `r_i = progress_weight * (d_i_prev - d_i) + goal_bonus * [d_i < goal_radius]`.
@@ -278,18 +296,6 @@ class GoToPosition(BaseScenario):
             "final_goal_distance": (d.mean(dim=-1), "last"),
             "robot_collisions": (contacts, "sum"),
         }
-
-    def info_metrics(self) -> dict[str, Tensor]:
-        """`step_metrics()` values alone: `{name: [B] float}`."""
-        return metric_values(self.step_metrics())
-
-    def current_metrics(self) -> dict[str, Tensor]:
-        """The metrics of the current state `{name: [B]}`, as computed once in the last `post_step` or reset."""
-        return self._info
-
-    def info(self, agent: Agent) -> dict[str, Tensor]:
-        """The team's metrics of the current state, `{name: [B] float}`, the same for every agent."""
-        return self._info
 
     def done(self) -> Tensor:
         """`[B]` all False: no terminal state (VMAS truncates at `max_steps`)."""
