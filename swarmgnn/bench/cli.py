@@ -221,14 +221,7 @@ def render(
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
 ) -> None:
     """Robot-centred 64 x 64 images/s of sensors.robot_crops at each B (3 robots) vs VMAS's env.render."""
-    try:
-        _check_out(out)
-        opts = settings("render", quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes"))
-        _at_least_one(threads, "--threads")
-    except SwarmgnnError as err:
-        _fail(err)
-    given = {"seconds": seconds, "sizes": sizes, "threads": threads}
-    _run("render", quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)
+    _run_by_sizes("render", quick, out, seconds, sizes, threads)
 
 
 @bench_app.command("task_allocation")
@@ -245,13 +238,17 @@ def task_allocation(
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
 ) -> None:
     """task_allocation env steps/s (step + graph) with graph vs image observations at each B."""
+    _run_by_sizes("task_allocation", quick, out, seconds, sizes, threads)
+
+
+def _run_by_sizes(bench: str, quick: bool, out: Path, seconds: float | None, sizes: str | None, threads: int) -> None:
+    """Check and run a benchmark whose options are `--seconds`, `--sizes` (numbers of environments) and
+    `--threads`."""
     try:
         _check_out(out)
-        opts = settings(
-            "task_allocation", quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes")
-        )
+        opts = settings(bench, quick, seconds=_positive(seconds, "--seconds"), sizes=_ints(sizes, "--sizes"))
         _at_least_one(threads, "--threads")
     except SwarmgnnError as err:
         _fail(err)
     given = {"seconds": seconds, "sizes": sizes, "threads": threads}
-    _run("task_allocation", quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)
+    _run(bench, quick, out, given, sizes=opts["sizes"], seconds=opts["seconds"], threads=threads)

@@ -7,10 +7,11 @@ and `finish(info)` when it is done, so that the load average (as `uptime` prints
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import platform
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import torch
@@ -81,3 +82,14 @@ def describe(info: dict[str, Any], packages: Sequence[str] = ()) -> str:
         f"(1, 5, 15 min) {_load(info['load_average_before'])} before, {_load(info['load_average_after'])} after"
         + (": other processes shared the CPU." if busy(info) else ".")
     )
+
+
+@contextlib.contextmanager
+def torch_threads(threads: int) -> Iterator[None]:
+    """Run the block on `threads` torch threads, then restore the thread count it found."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)

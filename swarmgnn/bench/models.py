@@ -149,15 +149,11 @@ def run_bench(
     threads: int = 1,
 ) -> dict[str, Any]:
     """All measurements; `seconds` is the time budget of one latency measurement."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with machine.torch_threads(threads):
         info = machine.machine_info(PACKAGES)
         latency = _latency(sizes, depths, seconds)
         overhead = _overhead(overhead_sizes, seconds)
         machine.finish(info)
-    finally:
-        torch.set_num_threads(previous)
     return {
         "machine": info,
         "graph": {"kind": "radius 1, uniform square", "neighbours": NEIGHBOURS, "node_dim": NODE_DIM, "edge_dim": 3},

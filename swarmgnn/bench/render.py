@@ -169,15 +169,11 @@ def run_bench(
     sizes: tuple[int, ...] = FULL["sizes"], seconds: float = FULL["seconds"], threads: int = 1
 ) -> dict[str, Any]:
     """swarmgnn's images/s at each B, VMAS's images/s, their ratios; machine and load recorded."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with machine.torch_threads(threads):
         info = machine.machine_info(PACKAGES)
         rows = [bench_size(b, seconds) for b in sizes]
         vmas_rows = [bench_vmas(MATCHED_FRAME, seconds), bench_vmas(DEFAULT_FRAME, seconds)]
         machine.finish(info)
-    finally:
-        torch.set_num_threads(previous)
     for row in rows:
         row["vs_vmas"] = row["images_per_s"] / vmas_rows[0]["images_per_s"]
         row["vs_vmas_default_frame"] = row["images_per_s"] / vmas_rows[1]["images_per_s"]

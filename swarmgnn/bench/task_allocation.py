@@ -56,14 +56,10 @@ def run_bench(
     sizes: tuple[int, ...] = FULL["sizes"], seconds: float = FULL["seconds"], threads: int = 1
 ) -> dict[str, Any]:
     """Graph and image env steps/s at each B and their ratio; machine and load recorded."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with machine.torch_threads(threads):
         info = machine.machine_info(PACKAGES)
         rows = [bench_env(b, observation, seconds) for b in sizes for observation in OBSERVATIONS]
         machine.finish(info)
-    finally:
-        torch.set_num_threads(previous)
     graph = {r["num_envs"]: r["steps_per_s"] for r in rows if r["observation"] == "graph"}
     for row in rows:
         row["image_vs_graph"] = row["steps_per_s"] / graph[row["num_envs"]]
