@@ -204,7 +204,7 @@ def _print_eval(results: dict) -> None:
     table = Table(title=f"{results['task']}: {results['episodes']} episodes per team size (mean ± 95% CI)")
     first = next(iter(results["sizes"].values()))
     metric_names = [k for k in next(iter(first.values())) if k.startswith("metric/")]
-    for col in ["robots", "policy", "team return", "normalized", *[m[7:] for m in metric_names]]:
+    for col in ["robots", "policy", "team return", "normalized", *[m[7:] for m in metric_names], "s / episode"]:
         table.add_column(col, justify="right")
     for n, per_policy in results["sizes"].items():
         for name, stats in per_policy.items():
@@ -216,6 +216,7 @@ def _print_eval(results: dict) -> None:
                 f"{r['mean']:.1f} ± {r['ci95']:.1f}",
                 "-" if norm is None else f"{norm:.3f}",
                 *[f"{stats[m]['mean']:.2f} ± {stats[m]['ci95']:.2f}" for m in metric_names],
+                f"{stats['seconds_per_episode']:.3g}" if "seconds_per_episode" in stats else "-",
             )
     console.print(table)
 

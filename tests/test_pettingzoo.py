@@ -7,8 +7,7 @@ from gymnasium import spaces
 from pettingzoo.test import parallel_api_test
 
 from swarmgnn.core.env import StepResult
-from swarmgnn.core.errors import ConfigError
-from swarmgnn.core.spaces import EdgeChoiceActions, MultiDiscreteActions
+from swarmgnn.core.spaces import MultiDiscreteActions
 from swarmgnn.envs import TASKS, make_task
 from swarmgnn.envs.pettingzoo import TeamParallelEnv
 
@@ -84,9 +83,11 @@ def test_multi_discrete_actions():
     assert rewards == {"agent_0": 1.0, "agent_1": 1.0} and infos["agent_1"] == {"team_reward": 2.0}
 
 
-def test_edge_choice_actions_have_no_space():
-    class EdgeEnv(_MultiDiscreteEnv):
-        action_space = EdgeChoiceActions(4)
-
-    with pytest.raises(ConfigError, match="edge_choice"):
-        TeamParallelEnv(EdgeEnv())
+def test_edge_choice_actions_are_candidate_slots():
+    coverage = _view("coverage")
+    assert coverage.action_space("agent_0") == spaces.Discrete(5)
+    obs, _ = coverage.reset(seed=0)
+    # Each robot gets its own node; the window's masks go to every robot whole.
+    nodes = [int(obs[a]["robot_node"]) for a in coverage.agents]
+    assert nodes == coverage.env.robot_node[0].tolist()
+    assert obs["agent_0"]["unvisited"].shape == (coverage.env.pool.max_nodes,)

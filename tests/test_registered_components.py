@@ -36,7 +36,7 @@ TINY_LEARNER = {
     "dagger": ["learner.options.round_steps=1", "learner.options.updates_per_round=1", "learner.options.batch_size=2"],
 }
 # A task of each action type, for the models and learners that act in it.
-TASK_OF_ACTION_TYPE = {"discrete": "go_to_position", "continuous": "point_flocking"}
+TASK_OF_ACTION_TYPE = {"discrete": "go_to_position", "continuous": "point_flocking", "edge_choice": "coverage"}
 
 
 def _tiny_task(name: str) -> list[str]:

@@ -71,6 +71,14 @@ class EdgeChoiceActions:
 
     max_candidates: int
 
+    def sample(
+        self, shape: tuple[int, ...], device: torch.device | str = "cpu", generator: torch.Generator | None = None
+    ) -> Tensor:
+        """Uniform slots in `[0, max_candidates)`, blind to how many candidates each robot has (the
+        coverage task reads a slot past a robot's last candidate as staying; its `random` baseline
+        draws among each robot's own candidates instead)."""
+        return torch.randint(0, self.max_candidates, shape, device=device, generator=generator)
+
 
 ActionSpace = DiscreteActions | ContinuousActions | MultiDiscreteActions | EdgeChoiceActions
 # The `kind` of each action space: what tasks declare and models say they support.

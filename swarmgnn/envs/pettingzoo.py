@@ -13,20 +13,30 @@ from torch import Tensor
 
 from swarmgnn.core.env import Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.core.spaces import ActionSpace, ContinuousActions, DiscreteActions, MultiDiscreteActions
+from swarmgnn.core.spaces import (
+    ActionSpace,
+    ContinuousActions,
+    DiscreteActions,
+    EdgeChoiceActions,
+    MultiDiscreteActions,
+)
 
 
 def action_space_of(space: ActionSpace) -> spaces.Space:
     """The gymnasium space of one robot's action: `Discrete(n)`, `Box(low, high, (dim,), float32)`
-    or `MultiDiscrete(nvec)`. Edge-choice actions (a choice among graph edges) have none."""
+    or `MultiDiscrete(nvec)`; edge-choice actions are `Discrete(max_candidates)`, the slot among the
+    robot's candidate edges (what a slot past its last candidate does is the task's: coverage stays)."""
     if isinstance(space, DiscreteActions):
         return spaces.Discrete(space.n)
+    if isinstance(space, EdgeChoiceActions):
+        return spaces.Discrete(space.max_candidates)
     if isinstance(space, ContinuousActions):
         return spaces.Box(space.low, space.high, shape=(space.dim,), dtype=np.float32)
     if isinstance(space, MultiDiscreteActions):
         return spaces.MultiDiscrete(list(space.nvec))
     raise ConfigError(
-        "action_space", f"{space.kind} actions have no PettingZoo space; allowed: discrete, continuous, multi_discrete"
+        "action_space",
+        f"{space.kind} actions have no PettingZoo space; allowed: discrete, continuous, multi_discrete, edge_choice",
     )
 
 
@@ -41,7 +51,8 @@ class TeamParallelEnv(ParallelEnv):
     a key that is not per robot happens to have N rows, e.g. one landmark and one robot).
 
     Actions: `Discrete(n)`, `Box(low, high, (dim,), float32)` or `MultiDiscrete(nvec)`, from the
-    env's action space. Rewards are the env's per-robot rewards; `terminations` and `truncations`
+    env's action space (edge choice: `Discrete(max_candidates)`, the robot's candidate slot).
+    Rewards are the env's per-robot rewards; `terminations` and `truncations`
     are the env's (the same for every robot: the team's episode ends together), after which
     `agents` is empty. Infos: per robot, the env's `[1]` infos as floats (`team_reward`; at the
     episode's end `episode_return` and `metric/...`).

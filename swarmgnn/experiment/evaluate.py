@@ -3,6 +3,7 @@ once, per team size, and summarize return and task metrics with 95% CIs."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -126,7 +127,8 @@ def evaluate(
     Returns `{"sizes": {N: {policy: {"team_return": {mean, ci95, ...}, "metric/...": ...,
     "normalized_return": ...}}}}`; the normalized return (idle = 0, the task's
     `normalizing_expert` = 1: goal-seeking for the swarm tasks) is given when both are among the
-    policies. Runs with the config's torch thread
+    policies; `seconds_per_episode` is each policy's wall time over its batch of episodes divided by
+    their count (one batch of `episodes` environments, stepped together). Runs with the config's torch thread
     count, as training does (small batched tensors run faster on one thread here).
     """
     torch.set_num_threads(config.threads)
@@ -149,8 +151,11 @@ def evaluate(
                 policy = greedy_policy(net)
             else:
                 policy = expert_policy(name, seed)
+            started = time.perf_counter()
             values = run_episodes(env, policy, seed)
+            seconds = time.perf_counter() - started
             per_policy[name] = {("team_return" if k == "episode_return" else k): mean_ci(v) for k, v in values.items()}
+            per_policy[name]["seconds_per_episode"] = seconds / episodes
             per_policy[name]["_returns"] = values["episode_return"]
         reference = type(config.task.options).normalizing_expert
         if NORMALIZED_ZERO in per_policy and reference in per_policy:

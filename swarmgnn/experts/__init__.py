@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from swarmgnn.core.env import Expert
 from swarmgnn.core.registry import Registry
-from swarmgnn.core.spaces import ActionSpace
+from swarmgnn.core.spaces import ActionSpace, EdgeChoiceActions
 from swarmgnn.experts.assignment import AssignmentExpert
 from swarmgnn.experts.baselines import (
     GoalSeekingExpert,
@@ -17,8 +17,10 @@ from swarmgnn.experts.baselines import (
     ObstacleAvoidingExpert,
     RandomExpert,
 )
+from swarmgnn.experts.coverage import GreedyCoverageExpert, RandomCandidateExpert, greedy
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
+from swarmgnn.experts.routing import VRPCoverageExpert, vrp_ortools, vrp_pyvrp
 
 ExpertFactory = Callable[[ActionSpace, int], Expert]
 EXPERTS: Registry[ExpertFactory] = Registry("expert")
@@ -39,10 +41,12 @@ def _flocking(expert_class: Callable[..., Expert], cutoff: str) -> ExpertFactory
 
 
 def _random(action_space: ActionSpace, seed: int) -> Expert:
+    if isinstance(action_space, EdgeChoiceActions):
+        return RandomCandidateExpert(action_space, seed=seed)
     return RandomExpert(action_space, seed=seed)  # type: ignore[arg-type]
 
 
-EXPERTS.register("random", "uniformly random action for every robot")(_random)
+EXPERTS.register("random", "uniformly random action for every robot (coverage: a random candidate)")(_random)
 EXPERTS.register(
     "flocking_central", "point_flocking, gym-flock's: velocity consensus over all robots, potential within comm_range"
 )(_deterministic(CentralizedFlockingExpert))
@@ -75,6 +79,14 @@ EXPERTS.register(
     "assignment",
     "task_allocation: optimal robot-to-open-task assignment by path length around the boxes, re-solved each step",
 )(_deterministic(AssignmentExpert))
+EXPERTS.register(
+    "coverage_greedy", "coverage: one hop toward the nearest unvisited waypoint (within the task's horizon)"
+)(greedy)
+EXPERTS.register(
+    "vrp_ortools",
+    "coverage: the paper's vehicle-routing expert on OR-Tools (PATH_CHEAPEST_ARC), re-solved each step in the horizon",
+)(vrp_ortools)
+EXPERTS.register("vrp_pyvrp", "coverage: the same prize-collecting routing problem solved by PyVRP")(vrp_pyvrp)
 
 __all__ = [
     "AssignmentExpert",
@@ -82,10 +94,12 @@ __all__ = [
     "EXPERTS",
     "ExpertFactory",
     "GoalSeekingExpert",
+    "GreedyCoverageExpert",
     "IdleExpert",
     "LocalFlockingExpert",
     "NearestTaskExpert",
     "ObstacleAvoidingExpert",
     "PotentialFieldExpert",
     "RandomExpert",
+    "VRPCoverageExpert",
 ]
