@@ -283,9 +283,10 @@ def record_expert_cmd(
     import torch
 
     from swarmgnn.algos.dataset import record_expert
+    from swarmgnn.envs.registry import task_spec
     from swarmgnn.envs.spec import MAX_ROBOTS
     from swarmgnn.experiment.build import build_expert, build_task
-    from swarmgnn.experiment.config import config_from_dict, load_config, merge, parse_overrides
+    from swarmgnn.experiment.config import load_config, merge, parse_overrides
     from swarmgnn.experiment.layout import check_output, write_output
     from swarmgnn.experts import EXPERTS
 
@@ -305,20 +306,21 @@ def record_expert_cmd(
             raise ConfigError("--config", "give exactly one of --config FILE and --task NAME")
         if config is not None:
             _check_config_file(config)
-            cfg = load_config(config, list(overrides or []))
+            task_settings = load_config(config, list(overrides or [])).task
         else:
-            cfg = config_from_dict(merge({"task": {"name": task}}, parse_overrides(list(overrides or []))))
+            raw = merge({"task": {"name": task}}, parse_overrides(list(overrides or [])))
+            task_settings = task_spec(raw["task"])  # only the task: no model or learner to combine it with
         if expert not in EXPERTS:
             raise ConfigError("--expert", f"unknown {expert!r}; allowed: {', '.join(EXPERTS.names())}")
         _check_range("--transitions", transitions, 1, MAX_ROBOTS)
-        rows = transitions * cfg.task.n_agents
+        rows = transitions * task_settings.n_agents
         if rows > MAX_ROBOTS:
             raise ConfigError(
                 "--transitions",
                 f"--transitions x task.n_agents = {rows:,} robot states; allowed: at most {MAX_ROBOTS:,}",
             )
-        sizes.update({"--transitions": transitions, "task.n_agents": cfg.task.n_agents})
-        env = build_task(cfg.task, seed=seed)
+        sizes.update({"--transitions": transitions, "task.n_agents": task_settings.n_agents})
+        env = build_task(task_settings, seed=seed)
         try:
             chosen = build_expert(expert, env, seed=seed)
         except ConfigError as err:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from unittest import mock
 
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -55,6 +56,7 @@ ROOT = os.geteuid() == 0 if hasattr(os, "geteuid") else False
 NO_CUDA = None if not torch.cuda.is_available() else "a CUDA device is here"
 T = "train -c tiny.yaml --no-progress"
 REC = "record-expert -o ds.pt --expert goal_seeking --task go_to_position"
+COV = "record-expert -o cov.pt --expert coverage_greedy --task coverage task.num_envs=1 task.max_steps=2"
 
 CASES = [
     # train: the run folder
@@ -253,6 +255,11 @@ CASES = [
     _case("list_unknown", "list nope", "list", "go_to_position"),
     _case("command_unknown", "evaluate run", "swarmgnn", "evaluate"),
     _case("option_unknown", "train --bogus", "swarmgnn train", "--bogus"),
+    # coverage maps
+    _case("map_missing", f"{COV} task.options.map=nomap.npy", "task.options.map", "existing file"),
+    _case("map_empty", f"{COV} task.options.map=empty_map.npy", "task.options.map", "empty"),
+    _case("map_all_occupied", f"{COV} task.options.map=full_map.npy", "task.options.map", "all cells occupied"),
+    _case("map_wrong_dtype", f"{COV} task.options.map=text_map.npy", "task.options.map", "dtype"),
 ]
 
 
@@ -276,6 +283,9 @@ def make_workspace(root: Path) -> None:
     (root / "locked.yaml").write_text("name: x\n")
     (root / "locked.yaml").chmod(0)
     (root / "afile.txt").write_text("the user's notes\n")
+    np.save(root / "empty_map.npy", np.zeros((0, 5), dtype=bool))
+    np.save(root / "full_map.npy", np.ones((5, 5), dtype=bool))
+    np.save(root / "text_map.npy", np.array([["a", "b"]]))
     sweep = "name: s\nbase: {}\ngrid: {learner.options.nope: [1, 2]}\nseeds: [0]\nmetric: validation_return\n"
     (root / "bad_sweep.yaml").write_text(sweep)
     (root / "sweep_no_base.yaml").write_text("name: s\nbase: nowhere.yaml\nseeds: [0]\nmetric: validation_return\n")

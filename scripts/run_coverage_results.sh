@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# Coverage and exploration on the original's real map: record, train, evaluate — docs/results/coverage.md.
+#
+#   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval explore zero-shot
+#                                                       (none given: all, in that order)
+#   KS="3 5 9 13 19" (default): the receptive fields / expert horizons compared.
+#
+# record:    per K, 16,000 expert states (320 episodes of 16 windows, 4 robots, 50 steps) of the OR-Tools
+#            VRP expert planning K hops ahead (configs/cov_gn_bc.yaml's task), to runs/coverage/data/.
+#            Recorded once; every model of that K learns from the same file.
+# train:     per K, GN-MLP and GN-Linear with K core steps cloned from that dataset (configs/cov_gn_bc.yaml,
+#            3,200 transitions = 1,600 Adam steps of 32 states), runs/coverage/bc_{mlp,linear}_K<K>.
+# eval:      per run, `swarmgnn eval` of its best checkpoint on 100 episodes (seed 10000) beside random, idle
+#            and greedy within K hops, and the VRP expert at horizon K on OR-Tools and on PyVRP (same episodes).
+# explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
+#            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
+# zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
+#            waypoints), coverage and exploration, 10 episodes, beside greedy.
+# Every run is `swarmgnn train`, resumed where it stopped; finished files are skipped.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SG=".venv/bin/swarmgnn"
+RUNS=runs/coverage
+KS=${KS:-"3 5 9 13 19"}
+EXPLORE_K=${EXPLORE_K:-9}
+ZERO_K=${ZERO_K:-9}
+CONFIG=configs/cov_gn_bc.yaml
+EXPLORE=(task.options.exploration=true)
+mkdir -p "$RUNS/data"
+export OMP_NUM_THREADS=1
+
+record() {  # FILE K [overrides...]
+  local file=$1 k=$2; shift 2
+  [ -f "$file" ] || $SG record-expert --config $CONFIG --expert vrp_ortools --transitions 16000 -o "$file" \
+    task.options.horizon="$k" "$@"
+}
+
+train() {  # RUN K CORE DATASET [overrides...]: new, resumed, or skipped when finished
+  local run=$1 k=$2 core=$3 data=$4; shift 4
+  if [ -f "$run/train_summary.json" ]; then return 0; fi
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    $SG train --resume "$run" --no-progress
+  else
+    $SG train --config $CONFIG --out "$run" --force --no-progress learner.options.dataset="$data" \
+      task.options.horizon="$k" model.options.actor.steps="$k" model.options.actor.core="$core" "$@"
+  fi
+}
+
+evaluate() {  # RUN NAME [eval options...]
+  local run=$1 name=$2; shift 2
+  [ -f "$run/eval/$name.json" ] || $SG eval "$run" --episodes 100 --checkpoint "$run/checkpoints/best.pt" --name "$name" "$@"
+}
+
+stage_record() {
+  for k in $KS; do record "$RUNS/data/vrp_ortools_K$k.pt" "$k"; done
+}
+
+stage_train() {
+  for k in $KS; do
+    for core in mlp linear; do train "$RUNS/bc_${core}_K$k" "$k" "$core" "$RUNS/data/vrp_ortools_K$k.pt"; done
+  done
+}
+
+stage_eval() {
+  for k in $KS; do
+    for core in mlp linear; do evaluate "$RUNS/bc_${core}_K$k" best; done
+    evaluate "$RUNS/bc_mlp_K$k" vrp_ortools --policy vrp_ortools --no-baselines
+    evaluate "$RUNS/bc_mlp_K$k" vrp_pyvrp --policy vrp_pyvrp --no-baselines
+  done
+}
+
+stage_explore() {
+  local k=$EXPLORE_K run="$RUNS/explore_mlp_K$EXPLORE_K"
+  record "$RUNS/data/explore_vrp_ortools_K$k.pt" "$k" "${EXPLORE[@]}"
+  train "$run" "$k" mlp "$RUNS/data/explore_vrp_ortools_K$k.pt" "${EXPLORE[@]}"
+  evaluate "$run" best
+  evaluate "$run" vrp_ortools --policy vrp_ortools --no-baselines
+  evaluate "$run" vrp_ortools_omniscient --policy vrp_ortools --no-baselines --set task.options.plan_targets=all
+}
+
+stage_zero-shot() {
+  local map=(--set task.options.window=1.0 --set task.options.perimeter=12)
+  evaluate "$RUNS/bc_mlp_K$ZERO_K" full_map_n100 --agents 100 --episodes 10 "${map[@]}"
+  evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100 --agents 100 --episodes 10 "${map[@]}"
+}
+
+stages=("$@")
+[ ${#stages[@]} -eq 0 ] && stages=(record train eval explore zero-shot)
+for stage in "${stages[@]}"; do "stage_$stage"; done
