@@ -30,7 +30,9 @@ Quick = Annotated[
 
 def _out(bench: str) -> Any:
     return typer.Option(
-        "--out", "-o", help=f"JSON results; the .md{' and .png' if bench in ('graphs', 'models') else ''} beside it"
+        "--out",
+        "-o",
+        help=f"JSON results; the .md{' and .png' if bench in ('graphs', 'models', 'coverage') else ''} beside it",
     )
 
 
@@ -239,6 +241,59 @@ def task_allocation(
 ) -> None:
     """task_allocation env steps/s (step + graph) with graph vs image observations at each B."""
     _run_by_sizes("task_allocation", quick, out, seconds, sizes, threads)
+
+
+@bench_app.command("coverage")
+def coverage(
+    quick: Quick = False,
+    out: Annotated[Path, _out("coverage")] = Path("docs/results/bench_coverage.json"),
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget per measurement ({_default('coverage', 'seconds', ' s')})"),
+    ] = None,
+    sizes: Annotated[
+        str | None, typer.Option(help=f"numbers of environments B of the env ({_default('coverage', 'sizes')})")
+    ] = None,
+    depths: Annotated[
+        str | None, typer.Option(help=f"core steps K of the GN policies ({_default('coverage', 'depths')})")
+    ] = None,
+    horizons: Annotated[
+        str | None, typer.Option(help=f"the experts' planning horizons ({_default('coverage', 'horizons')})")
+    ] = None,
+    full_map_vrp_steps: Annotated[
+        int | None,
+        typer.Option(
+            help=f"steps of the VRP experts on the full map, 0: none ({_default('coverage', 'full_map_vrp_steps')})"
+        ),
+    ] = None,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """coverage: env steps/s (with and without graphs), GN policy latency on the 100-robot map, expert time per step."""
+    try:
+        _check_out(out)
+        if full_map_vrp_steps is not None and full_map_vrp_steps < 0:
+            raise ConfigError("--full-map-vrp-steps", f"must be an integer >= 0, got {full_map_vrp_steps}")
+        opts = settings(
+            "coverage",
+            quick,
+            seconds=_positive(seconds, "--seconds"),
+            sizes=_ints(sizes, "--sizes"),
+            depths=_ints(depths, "--depths"),
+            horizons=_ints(horizons, "--horizons"),
+            full_map_vrp_steps=full_map_vrp_steps,
+        )
+        _at_least_one(threads, "--threads")
+    except SwarmgnnError as err:
+        _fail(err)
+    given = {
+        "seconds": seconds,
+        "sizes": sizes,
+        "depths": depths,
+        "horizons": horizons,
+        "full_map_vrp_steps": full_map_vrp_steps,
+        "threads": threads,
+    }
+    _run("coverage", quick, out, given, threads=threads, **opts)
 
 
 def _run_by_sizes(bench: str, quick: bool, out: Path, seconds: float | None, sizes: str | None, threads: int) -> None:

@@ -46,6 +46,13 @@ FULL: dict[str, dict[str, Any]] = {
     },
     "render": {"sizes": (64, 256), "seconds": 5.0},
     "task_allocation": {"sizes": (64, 256), "seconds": 5.0},
+    "coverage": {
+        "sizes": (64, 256),
+        "seconds": 3.0,
+        "depths": (3, 5, 9, 13, 19),
+        "horizons": (5, 19),
+        "full_map_vrp_steps": 2,
+    },
 }
 
 QUICK: dict[str, dict[str, Any]] = {
@@ -66,6 +73,7 @@ QUICK: dict[str, dict[str, Any]] = {
     },
     "render": {"sizes": (64, 256), "seconds": 0.5},
     "task_allocation": {"sizes": (64, 256), "seconds": 0.5},
+    "coverage": {"sizes": (64, 256), "seconds": 0.3, "depths": (3, 5), "horizons": (5,), "full_map_vrp_steps": 0},
 }
 
 BENCHES = tuple(FULL)

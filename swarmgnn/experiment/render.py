@@ -12,11 +12,17 @@ shows environment 0 of a one-environment batch:
 - task allocation's tasks `state["tasks"]` `[B, T, 2]` (open ones, `state["task_open"]`, filled;
   closed ones as rings) and its boxes `state["boxes"]` `[B, O, 2]` of `state["box_size"]`;
 - the communication edges between robots of `env.graph_builder(obs)` (edges to landmark nodes
-  are left out).
+  are left out);
+- a waypoint graph, where the state has `node_pos` `[B, M, 2]`, `node_valid` `[B, M]` and
+  `unvisited` `[B, M]` (coverage): its motion edges (`neighbors` `[B, M, 4]`) thin grey, the
+  unvisited points of interest red, the other waypoints light blue; waypoints not yet `known`
+  `[B, M]` (exploration) very faint and without edges. The robots are then green dots over each
+  robot's route so far (its positions in the frames up to this one), a line of its own colour.
 
 The view is square and of one size for the whole episode (the largest extent of the robots,
-goals and obstacle in any frame); each frame centres it on what that frame shows, so it follows
-a team that wanders far (point_flocking).
+goals, obstacle and waypoints in any frame); each frame centres it on what that frame shows, so
+it follows a team that wanders far (point_flocking). Views of the VMAS tasks are at least their
+arena; a waypoint graph's view is its own extent, its dots sized by its spacing.
 """
 
 from __future__ import annotations
@@ -44,6 +50,48 @@ FORMATS = (".gif", ".mp4")
 MAX_FPS = 100  # a GIF frame lasts a whole number of 10 ms ticks
 MIN_HALF_WIDTH = 1.2  # the VMAS tasks' arena is [-1, 1]^2; smaller views only zoom in on a tight team
 FIGURE_INCHES, DPI = 4, 80
+MAX_FIGURE_INCHES, WAYPOINTS_PER_INCH = 10, 16  # large waypoint graphs get larger frames, up to this
+AXES_SHARE = 0.9  # about the share of the figure's side the axes take (tight layout, title)
+WAYPOINT_COLOURS = {"unvisited": "tab:red", "other": "lightskyblue", "hidden": "0.9"}
+
+
+@dataclass
+class WaypointView:
+    """Environment 0's waypoint graph in one frame: its valid waypoints only, as numpy arrays."""
+
+    pos: np.ndarray  # [M, 2]
+    edges: np.ndarray  # [E, 2] waypoint indices, each motion edge once, between known waypoints
+    unvisited: np.ndarray  # [M] bool: points of interest not yet visited
+    known: np.ndarray  # [M] bool: all True but in exploration
+
+    def spacing(self) -> float:
+        """The typical distance between neighbouring waypoints (the median edge length; 0 without edges)."""
+        if not len(self.edges):
+            return 0.0
+        return float(np.median(np.linalg.norm(self.pos[self.edges[:, 0]] - self.pos[self.edges[:, 1]], axis=1)))
+
+
+def waypoint_view(state: dict[str, torch.Tensor]) -> WaypointView | None:
+    """The waypoint graph of environment 0 where the state has one (`node_pos`, `node_valid`,
+    `unvisited`; `neighbors` and `known` where it has them), else None."""
+    if not {"node_pos", "node_valid", "unvisited"} <= set(state):
+        return None
+    valid = state["node_valid"][0].cpu().numpy()
+    known = state["known"][0].cpu().numpy() & valid if "known" in state else valid.copy()
+    index = np.cumsum(valid) - 1  # padded node id -> id among the valid ones
+    edges = np.zeros((0, 2), dtype=np.int64)
+    if "neighbors" in state:
+        neighbors = state["neighbors"][0].cpu().numpy()  # [M, K], -1 where none
+        source = np.broadcast_to(np.arange(len(neighbors))[:, None], neighbors.shape)
+        target = np.clip(neighbors, 0, None)
+        keep = (neighbors > source) & known[source] & known[target]  # each undirected edge once
+        edges = np.stack([index[source[keep]], index[target[keep]]], axis=1)
+    return WaypointView(
+        state["node_pos"][0].cpu().double().numpy()[valid],
+        edges,
+        state["unvisited"][0].cpu().numpy()[valid],
+        known[valid],
+    )
 
 
 @dataclass
@@ -60,10 +108,13 @@ class Scene:
     task_open: np.ndarray | None = None  # [T] bool
     boxes: np.ndarray | None = None  # [O, 2] centres
     box_size: np.ndarray | None = None  # [O, 2] lengths along x and y
+    waypoints: WaypointView | None = None
 
     def points(self) -> np.ndarray:
-        """Every point the view should hold: robots, goals, tasks, and the obstacles' extents."""
+        """Every point the view should hold: robots, goals, tasks, waypoints and the obstacles' extents."""
         parts = [self.pos]
+        if self.waypoints is not None:
+            parts.append(self.waypoints.pos)
         if self.goals is not None:
             parts.append(self.goals)
         if self.tasks is not None:
@@ -106,6 +157,7 @@ def scene_of(env: TeamEnv, obs: Observation) -> Scene:
         task_open=numpy("task_open"),
         boxes=numpy("boxes"),
         box_size=numpy("box_size"),
+        waypoints=waypoint_view(state),
     )
 
 
@@ -121,15 +173,63 @@ def robot_edges(env: TeamEnv, obs: Observation) -> np.ndarray:
 
 
 def half_width(scenes: list[Scene]) -> float:
-    """Half the side of the square view: the largest half-extent of any frame, with a margin."""
+    """Half the side of the square view: the largest half-extent of any frame, with a margin; at
+    least the VMAS arena unless the frames show a waypoint graph."""
     largest = max(float(np.ptp(scene.points(), axis=0).max()) / 2 for scene in scenes)
+    if any(scene.waypoints is not None for scene in scenes):
+        spacing = max(scene.waypoints.spacing() for scene in scenes if scene.waypoints is not None)
+        return 1.05 * largest + spacing
     return max(MIN_HALF_WIDTH, 1.1 * largest + 0.1)
 
 
-def draw(scene: Scene, step: int, half: float, robot_radius: float | None, arrow_scale: float) -> np.ndarray:
-    """One frame `[H, W, 3]` uint8."""
-    fig, ax = plt.subplots(figsize=(FIGURE_INCHES, FIGURE_INCHES), dpi=DPI)
+def figure_inches(scenes: list[Scene], half: float) -> float:
+    """The frames' side in inches: `FIGURE_INCHES`, or one inch per `WAYPOINTS_PER_INCH` waypoint
+    spacings across the view where that is more (up to `MAX_FIGURE_INCHES`)."""
+    spacings = [scene.waypoints.spacing() for scene in scenes if scene.waypoints is not None]
+    if not spacings or max(spacings) <= 0:
+        return FIGURE_INCHES
+    across = 2 * half / max(spacings)
+    return float(np.clip(across / WAYPOINTS_PER_INCH, FIGURE_INCHES, MAX_FIGURE_INCHES))
+
+
+def draw_waypoints(ax: plt.Axes, view: WaypointView, trail: np.ndarray | None, half: float, inches: float) -> float:
+    """The waypoint graph and the robots' routes `trail` `[T, N, 2]` onto `ax` (a view of half side
+    `half` on a figure of side `inches`); returns the robots' marker size (points^2), twice the
+    waypoints' across."""
+    spacing_points = (view.spacing() or half / 10) * AXES_SHARE * 72 * inches / (2 * half)
+    across = float(np.clip(0.45 * spacing_points, 1.0, 6.0))  # a waypoint dot's diameter in points
+    if len(view.edges):
+        ax.add_collection(LineCollection(view.pos[view.edges], colors="0.7", linewidths=0.5, zorder=1))
+    groups = {
+        "hidden": ~view.known,
+        "other": view.known & ~view.unvisited,
+        "unvisited": view.known & view.unvisited,
+    }
+    for name, members in groups.items():
+        ax.scatter(*view.pos[members].T, s=across**2, color=WAYPOINT_COLOURS[name], linewidths=0, zorder=2)
+    if trail is not None and len(trail) > 1:
+        routes = np.ascontiguousarray(trail.transpose(1, 0, 2))  # [N, T, 2]
+        colours = plt.get_cmap("tab10")(np.arange(len(routes)) % 10)
+        ax.add_collection(LineCollection(routes, colors=colours, linewidths=1.2, alpha=0.8, zorder=2.5))
+    return (2 * across) ** 2
+
+
+def draw(
+    scene: Scene,
+    step: int,
+    half: float,
+    robot_radius: float | None,
+    arrow_scale: float,
+    trail: np.ndarray | None = None,
+    inches: float = FIGURE_INCHES,
+) -> np.ndarray:
+    """One frame `[H, W, 3]` uint8 of side `inches` * `DPI` pixels; `trail` `[T, N, 2]`: the robots'
+    positions up to this frame (drawn as their routes where the scene has a waypoint graph)."""
+    fig, ax = plt.subplots(figsize=(inches, inches), dpi=DPI)
     pos = scene.pos
+    robot_size, robot_colour = 12.0, "tab:blue"
+    if scene.waypoints is not None:
+        robot_size, robot_colour = draw_waypoints(ax, scene.waypoints, trail, half, inches), "tab:green"
     if len(scene.edges):
         ax.add_collection(LineCollection(pos[scene.edges], colors="0.7", linewidths=0.6, zorder=1))
     if scene.goals is not None:
@@ -148,10 +248,10 @@ def draw(scene: Scene, step: int, half: float, robot_radius: float | None, arrow
         circles = EllipseCollection(
             size, size, np.zeros(len(pos)), units="xy", offsets=pos, offset_transform=ax.transData
         )
-        circles.set(color="tab:blue", zorder=3)
+        circles.set(color=robot_colour, zorder=3)
         ax.add_collection(circles)
     else:
-        ax.scatter(pos[:, 0], pos[:, 1], s=12, color="tab:blue", zorder=3)
+        ax.scatter(pos[:, 0], pos[:, 1], s=robot_size, color=robot_colour, zorder=3)
     if scene.vel is not None and arrow_scale > 0:
         arrows = scene.vel * arrow_scale
         ax.quiver(
@@ -165,7 +265,10 @@ def draw(scene: Scene, step: int, half: float, robot_radius: float | None, arrow
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    ax.set_title(f"step {step}", fontsize=9)
+    title = f"step {step}"
+    if scene.waypoints is not None:
+        title += f", {int(scene.waypoints.unvisited.sum())} points of interest left"
+    ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.canvas.draw()
     image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -228,7 +331,12 @@ def episode_video(
     top_speed = max(speeds, default=0.0)
     arrow_scale = 0.15 * half / top_speed if top_speed > 0 else 0.0  # the fastest robot's arrow: 15% of the view
     robot_radius = float(radius) if radius is not None else None
-    frames = [draw(scene, step, half, robot_radius, arrow_scale) for step, scene in enumerate(scenes)]
+    trail = np.stack([scene.pos for scene in scenes])  # [T, N, 2]
+    inches = figure_inches(scenes, half)
+    frames = [
+        draw(scene, step, half, robot_radius, arrow_scale, trail[: step + 1], inches)
+        for step, scene in enumerate(scenes)
+    ]
     return encode(frames, suffix, fps)
 
 
