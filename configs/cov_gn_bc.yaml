@@ -7,7 +7,8 @@
 #     -o runs/coverage/data/vrp_ortools_K5.pt task.options.horizon=5
 #   swarmgnn train --config configs/cov_gn_bc.yaml learner.options.dataset=runs/coverage/data/vrp_ortools_K5.pt
 # GN-Linear: model.options.actor.core=linear. Each iteration: 8 Adam steps of 32 states, then one
-# batched step of the cloned policy (16 transitions): 3200 transitions = 1600 Adam steps.
+# batched step of the cloned policy (16 transitions): 6400 transitions = 3200 Adam steps (lr 1e-3:
+# at 3e-3 the GN-MLP's validation return swung by up to 30 between checks).
 name: cov_gn_bc
 seed: 0
 device: cpu
@@ -33,11 +34,11 @@ learner:
     expert: vrp_ortools
     record_transitions: 16000
     batch_size: 32
-    lr: 0.003
+    lr: 0.001
     optimizer: adam
     updates_per_step: 8
 train:
-  total_transitions: 3200
+  total_transitions: 6400
   log_every: 800
   checkpoint_every: 1600
   validate_every: 800

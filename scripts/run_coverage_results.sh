@@ -9,7 +9,7 @@
 #            VRP expert planning K hops ahead (configs/cov_gn_bc.yaml's task), to runs/coverage/data/.
 #            Recorded once; every model of that K learns from the same file.
 # train:     per K, GN-MLP and GN-Linear with K core steps cloned from that dataset (configs/cov_gn_bc.yaml,
-#            3,200 transitions = 1,600 Adam steps of 32 states), runs/coverage/bc_{mlp,linear}_K<K>.
+#            6,400 transitions = 3,200 Adam steps of 32 states, lr 1e-3), runs/coverage/bc_{mlp,linear}_K<K>.
 # eval:      per run, `swarmgnn eval` of its best checkpoint on 100 episodes (seed 10000) beside random, idle
 #            and greedy within K hops, and the VRP expert at horizon K on OR-Tools and on PyVRP (same episodes).
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered

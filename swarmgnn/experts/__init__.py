@@ -87,6 +87,8 @@ EXPERTS.register(
     "coverage: the paper's vehicle-routing expert on OR-Tools (PATH_CHEAPEST_ARC), re-solved each step in the horizon",
 )(vrp_ortools)
 EXPERTS.register("vrp_pyvrp", "coverage: the same prize-collecting routing problem solved by PyVRP")(vrp_pyvrp)
+# The default VRP expert is the one that covers more on the same episodes: PyVRP (docs/results/coverage.md).
+EXPERTS.register("vrp", "coverage: the default VRP expert, vrp_pyvrp (it covers more than vrp_ortools)")(vrp_pyvrp)
 
 __all__ = [
     "AssignmentExpert",

@@ -1,0 +1,168 @@
+"""The tables and the plot of docs/results/coverage.md from the runs' evaluations.
+
+    .venv/bin/python scripts/coverage_table.py [runs/coverage] [docs/results]
+
+Reads RUN/eval/{best,vrp_ortools,vrp_pyvrp}.json of runs/coverage/bc_{mlp,linear}_K<K> (100 episodes,
+seed 10000, the same episodes for every policy), runs/coverage/timing.json (scripts/coverage_timing.py),
+the exploration run and the 100-robot evaluations; prints Markdown and writes coverage_vs_K.png.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+KS = (3, 5, 9, 13, 19)
+COLUMNS = (  # (label, run core, eval file, policy key)
+    ("VRP, OR-Tools", "mlp", "vrp_ortools", "vrp_ortools"),
+    ("VRP, PyVRP", "mlp", "vrp_pyvrp", "vrp_pyvrp"),
+    ("GN-MLP", "mlp", "best", "trained"),
+    ("GN-Linear", "linear", "best", "trained"),
+    ("greedy", "mlp", "best", "coverage_greedy"),
+    ("random", "mlp", "best", "random"),
+)
+
+
+def _stats(root: Path, run: str, name: str, policy: str) -> dict | None:
+    path = root / run / "eval" / f"{name}.json"
+    if not path.is_file():
+        return None
+    sizes = json.loads(path.read_text())["sizes"]
+    return next(iter(sizes.values())).get(policy)
+
+
+def _cell(stats: dict | None, key: str = "team_return") -> str:
+    if stats is None:
+        return "-"
+    return f"{stats[key]['mean']:.1f} ± {stats[key]['ci95']:.1f}"
+
+
+def reward_table(root: Path) -> tuple[str, dict[str, list[float | None]]]:
+    lines = ["| K | " + " | ".join(c[0] for c in COLUMNS) + " | GN-MLP / OR-Tools |", "|---" * (len(COLUMNS) + 2) + "|"]
+    curves: dict[str, list[float | None]] = {c[0]: [] for c in COLUMNS}
+    for k in KS:
+        cells, means = [], {}
+        for label, core, name, policy in COLUMNS:
+            stats = _stats(root, f"bc_{core}_K{k}", name, policy)
+            cells.append(_cell(stats))
+            means[label] = stats["team_return"]["mean"] if stats else None
+            curves[label].append(means[label])
+        ratio = "-"
+        if means["GN-MLP"] is not None and means["VRP, OR-Tools"]:
+            ratio = f"{means['GN-MLP'] / means['VRP, OR-Tools']:.2f}"
+        lines.append(f"| {k} | " + " | ".join(cells) + f" | {ratio} |")
+    return "\n".join(lines), curves
+
+
+def coverage_table(root: Path) -> str:
+    lines = ["| K | " + " | ".join(c[0] for c in COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    for k in KS:
+        cells = []
+        for _, core, name, policy in COLUMNS:
+            stats = _stats(root, f"bc_{core}_K{k}", name, policy)
+            cells.append("-" if stats is None else f"{stats['metric/coverage']['mean']:.3f}")
+        lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def timing_table(root: Path) -> tuple[str, dict[str, list[float | None]]]:
+    path = root / "timing.json"
+    names = (
+        ("GN-MLP", "gn_mlp"),
+        ("GN-Linear", "gn_linear"),
+        ("VRP, OR-Tools", "vrp_ortools"),
+        ("greedy", "coverage_greedy"),
+    )
+    curves: dict[str, list[float | None]] = {label: [] for label, _ in names}
+    if not path.is_file():
+        return "(no timing.json)", curves
+    data = json.loads(path.read_text())
+    header = "| K | " + " | ".join(f"{label} (ms)" for label, _ in names) + " | OR-Tools / GN-MLP |"
+    lines = [header, "|---" * (len(names) + 2) + "|"]
+    for k in KS:
+        row = data["K"].get(str(k), {})
+        cells = []
+        for label, key in names:
+            seconds = row.get(key, {}).get("seconds")
+            curves[label].append(seconds)
+            cells.append("-" if seconds is None else f"{seconds * 1000:.0f}")
+        speedup = "-"
+        if "gn_mlp" in row and "vrp_ortools" in row:
+            speedup = f"{row['vrp_ortools']['seconds'] / row['gn_mlp']['seconds']:.1f}x"
+        lines.append(f"| {k} | " + " | ".join(cells) + f" | {speedup} |")
+    return "\n".join(lines) + f"\n\n({data['episodes']} single-environment episodes per cell, one thread.)", curves
+
+
+def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | None]], out: Path) -> None:
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    for label, values in rewards.items():
+        points = [(k, v) for k, v in zip(KS, values, strict=True) if v is not None]
+        if points:
+            left.plot(*zip(*points, strict=True), marker="o", label=label)
+    left.set_xlabel("K (receptive field = expert horizon, hops)")
+    left.set_ylabel("mean episode reward (points visited)")
+    left.legend(fontsize=8)
+    left.grid(alpha=0.3)
+    for label, values in times.items():
+        points = [(k, v * 1000) for k, v in zip(KS, values, strict=True) if v is not None]
+        if points:
+            right.plot(*zip(*points, strict=True), marker="o", label=label)
+    right.set_yscale("log")
+    right.set_xlabel("K")
+    right.set_ylabel("ms per episode (one environment)")
+    right.legend(fontsize=8)
+    right.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
+    lines = ["| setting | policy | reward | coverage | s / episode |", "|---|---|---|---|---|"]
+    for setting, run, name, policy in rows:
+        stats = _stats(root, run, name, policy)
+        if stats is None:
+            continue
+        seconds = stats.get("seconds_per_episode")
+        lines.append(
+            f"| {setting} | {policy} | {_cell(stats)} | {stats['metric/coverage']['mean']:.3f} | "
+            + ("-" if seconds is None else f"{seconds:.3g}")
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/coverage")
+    docs = Path(sys.argv[2] if len(sys.argv) > 2 else "docs/results")
+    rewards_md, rewards = reward_table(root)
+    times_md, times = timing_table(root)
+    print("## Mean episode reward vs K\n\n" + rewards_md + "\n")
+    print("## Fraction of points of interest visited vs K\n\n" + coverage_table(root) + "\n")
+    print("## Time per episode vs K\n\n" + times_md + "\n")
+    explore = [
+        ("exploration, windows", "explore_mlp_K9", "best", policy)
+        for policy in ("trained", "coverage_greedy", "random")
+    ] + [
+        ("exploration, windows", "explore_mlp_K9", "vrp_ortools", "vrp_ortools"),
+        ("exploration, windows, omniscient", "explore_mlp_K9", "vrp_ortools_omniscient", "vrp_ortools"),
+    ]
+    print("## Exploration\n\n" + extra_table(root, explore) + "\n")
+    zero = [
+        (f"{task}, 100 robots, whole map", run, "full_map_n100", policy)
+        for task, run in (("coverage", "bc_mlp_K9"), ("exploration", "explore_mlp_K9"))
+        for policy in ("trained", "coverage_greedy", "random")
+    ]
+    print("## Zero-shot: 100 robots on the whole map\n\n" + extra_table(root, zero) + "\n")
+    plot(rewards, times, docs / "coverage_vs_K.png")
+    print(f"written {docs / 'coverage_vs_K.png'}")
+
+
+if __name__ == "__main__":
+    main()
