@@ -99,6 +99,33 @@ def timing_table(root: Path) -> tuple[str, dict[str, list[float | None]]]:
     return "\n".join(lines) + f"\n\n({data['episodes']} single-environment episodes per cell, one thread.)", curves
 
 
+def batched_timing_table(root: Path) -> str:
+    """Seconds per episode when 100 episodes run as one batch (`swarmgnn eval`'s `seconds_per_episode`)."""
+    names = (
+        ("GN-MLP", "mlp", "best", "trained"),
+        ("GN-Linear", "linear", "best", "trained"),
+        ("VRP, OR-Tools", "mlp", "vrp_ortools", "vrp_ortools"),
+        ("VRP, PyVRP", "mlp", "vrp_pyvrp", "vrp_pyvrp"),
+        ("greedy", "mlp", "best", "coverage_greedy"),
+    )
+    lines = [
+        "| K | " + " | ".join(f"{n[0]} (ms)" for n in names) + " | OR-Tools / GN-MLP |",
+        "|---" * (len(names) + 2) + "|",
+    ]
+    for k in KS:
+        cells, seconds = [], {}
+        for label, core, name, policy in names:
+            stats = _stats(root, f"bc_{core}_K{k}", name, policy)
+            value = stats.get("seconds_per_episode") if stats else None
+            seconds[label] = value
+            cells.append("-" if value is None else f"{value * 1000:.1f}")
+        speedup = "-"
+        if seconds["GN-MLP"] and seconds["VRP, OR-Tools"]:
+            speedup = f"{seconds['VRP, OR-Tools'] / seconds['GN-MLP']:.1f}x"
+        lines.append(f"| {k} | " + " | ".join(cells) + f" | {speedup} |")
+    return "\n".join(lines)
+
+
 def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | None]], out: Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     for label, values in rewards.items():
@@ -146,6 +173,7 @@ def main() -> None:
     print("## Mean episode reward vs K\n\n" + rewards_md + "\n")
     print("## Fraction of points of interest visited vs K\n\n" + coverage_table(root) + "\n")
     print("## Time per episode vs K\n\n" + times_md + "\n")
+    print("## Time per episode in a batch of 100 (swarmgnn eval)\n\n" + batched_timing_table(root) + "\n")
     explore = [
         ("exploration, windows", "explore_mlp_K9", "best", policy)
         for policy in ("trained", "coverage_greedy", "random")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Coverage and exploration on the original's real map: record, train, evaluate — docs/results/coverage.md.
 #
-#   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval explore zero-shot
+#   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval explore zero-shot timing
 #                                                       (none given: all, in that order)
 #   KS="3 5 9 13 19" (default): the receptive fields / expert horizons compared.
 #
@@ -15,7 +15,8 @@
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
-#            waypoints), coverage and exploration, 10 episodes, beside greedy.
+#            waypoints), coverage and exploration, 10 episodes, beside greedy and the PyVRP expert at the same K.
+# timing:    scripts/coverage_timing.py: seconds per episode alone (one environment) of each policy vs K.
 # Every run is `swarmgnn train`, resumed where it stopped; finished files are skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -79,11 +80,18 @@ stage_explore() {
 }
 
 stage_zero-shot() {
-  local map=(--set task.options.window=1.0 --set task.options.perimeter=12)
-  evaluate "$RUNS/bc_mlp_K$ZERO_K" full_map_n100 --agents 100 --episodes 10 "${map[@]}"
-  evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100 --agents 100 --episodes 10 "${map[@]}"
+  local map=(--agents 100 --episodes 10 --set task.options.window=1.0 --set task.options.perimeter=12)
+  evaluate "$RUNS/bc_mlp_K$ZERO_K" full_map_n100 "${map[@]}"
+  evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100 "${map[@]}"
+  # The VRP expert on the whole map: PyVRP only (OR-Tools takes about 25 s a step there with 100 robots).
+  evaluate "$RUNS/bc_mlp_K$ZERO_K" full_map_n100_vrp_pyvrp --policy vrp_pyvrp --no-baselines "${map[@]}"
+  evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100_vrp_pyvrp --policy vrp_pyvrp --no-baselines "${map[@]}"
+}
+
+stage_timing() {
+  [ -f "$RUNS/timing.json" ] || .venv/bin/python scripts/coverage_timing.py "$RUNS" 5
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(record train eval explore zero-shot)
+[ ${#stages[@]} -eq 0 ] && stages=(record train eval explore zero-shot timing)
 for stage in "${stages[@]}"; do "stage_$stage"; done

@@ -112,57 +112,63 @@ class CoverageGraphBuilder:
         window = obs["window"]
         robot_node = obs["robot_node"]
         b, n = robot_node.shape
+        m = pool.max_nodes
         device = robot_node.device
         valid = pool.valid[window]
-        neighbors = pool.neighbors[window]
+        neighbors = pool.neighbors[window]  # [B, M, 4]
         present = valid & obs["known"]  # [B, M]
         n_way = present.sum(1)
         counts = n_way + n
         offset = torch.cumsum(counts, 0) - counts
-        way_id = offset.unsqueeze(1) + torch.cumsum(present, 1) - 1  # [B, M], meaningful where present
+        way_id = (offset.unsqueeze(1) + torch.cumsum(present, 1) - 1).view(-1)  # [B*M], meaningful where present
         robot_id = (offset + n_way).unsqueeze(1) + torch.arange(n, device=device)  # [B, N]
         num_nodes = int(counts.sum())
+        base = (torch.arange(b, device=device) * m).unsqueeze(1)  # [B, 1] flat offset of each env's nodes
+        slots = present.view(-1).nonzero().squeeze(1)  # [W] flat (env, node) of every present waypoint
+        ways = way_id[slots]
+        robots = robot_id.view(-1)
+        robot_slots = (base + robot_node).view(-1)  # [B*N] flat node of each robot
 
-        step = (obs["step"].float() / self.max_steps).unsqueeze(1)  # [B, 1]
+        step = obs["step"].float() / self.max_steps  # [B]
         x = torch.zeros(num_nodes, self.node_dim, device=device)
-        pos = torch.zeros(num_nodes, 2, device=device)
-        node_type = torch.full((num_nodes,), ROBOT, dtype=torch.long, device=device)
-        ways = way_id[present]
         x[ways, 1] = 1.0
-        x[ways, 2] = obs["unvisited"][present].float()
+        x[ways, 2] = obs["unvisited"].view(-1)[slots].float()
         if self.exploration:
-            x[ways, 3] = frontier_of(neighbors, valid, obs["known"])[present].float()
-        x[ways, -1] = step.expand(-1, present.shape[1])[present]
-        node_type[ways] = WAYPOINT
-        node_pos = pool.pos[window]
-        pos[ways] = node_pos[present]
-        robots = robot_id.reshape(-1)
+            x[ways, 3] = frontier_of(neighbors, valid, obs["known"]).view(-1)[slots].float()
+        x[ways, -1] = step[slots // m]
         x[robots, 0] = 1.0
-        x[robots, -1] = step.expand(-1, n).reshape(-1)
-        pos[robots] = node_pos.gather(1, robot_node.unsqueeze(-1).expand(-1, -1, 2)).reshape(-1, 2)
+        x[robots, -1] = step.repeat_interleave(n)
+        node_pos = pool.pos[window].view(-1, 2)
+        pos = torch.empty(num_nodes, 2, device=device)
+        pos[ways] = node_pos[slots]
+        pos[robots] = node_pos[robot_slots]
+        node_type = torch.full((num_nodes,), ROBOT, dtype=torch.long, device=device)
+        node_type[ways] = WAYPOINT
         batch = torch.repeat_interleave(torch.arange(b, device=device), counts)
 
-        # Motion edges between present waypoints: neighbour -> node.
-        safe = neighbors.clamp_min(0)
-        neighbour_present = present.gather(1, safe.flatten(1)).view_as(neighbors)
-        motion = present.unsqueeze(-1) & (neighbors >= 0) & neighbour_present
-        motion_src = way_id.gather(1, safe.flatten(1)).view_as(neighbors)[motion]
-        motion_dst = way_id.unsqueeze(-1).expand_as(neighbors)[motion]
+        # Motion edges between present waypoints, neighbour -> node: one edge per (node, direction).
+        flat_neighbors = (neighbors + base.unsqueeze(-1)).view(-1, DIRECTIONS)  # [B*M, 4] flat ids
+        has = (neighbors >= 0).view(-1, DIRECTIONS)[slots]  # [W, 4]
+        targets = flat_neighbors[slots].clamp_min(0)
+        has &= present.view(-1)[targets]
+        pairs = has.nonzero()  # [E_m, 2] (present waypoint, direction)
+        motion_dst = ways[pairs[:, 0]]
+        motion_src = way_id[targets[pairs[:, 0], pairs[:, 1]]]
 
         # Candidate edges, in slot order per robot: waypoint -> robot (flagged), and back.
-        cand = candidate_nodes(neighbors, robot_node)  # [B, N, 5]
-        cand_ok = cand >= 0
-        cand_ok &= present.gather(1, cand.clamp_min(0).flatten(1)).view_as(cand)
-        cand_src = way_id.gather(1, cand.clamp_min(0).flatten(1)).view_as(cand)[cand_ok]
-        cand_dst = robot_id.unsqueeze(-1).expand_as(cand)[cand_ok]
-        cand_len = torch.ones_like(cand, dtype=torch.float32)
-        cand_len[..., 0] = 0.0
-        cand_len = cand_len[cand_ok]
+        cand = candidate_nodes(neighbors, robot_node)  # [B, N, 5] local ids
+        cand_flat = (cand + base.unsqueeze(-1)).view(-1)
+        cand_ok = (cand >= 0).view(-1)
+        cand_ok &= present.view(-1)[cand_flat.clamp_min(0)]
+        picked = cand_ok.nonzero().squeeze(1)  # [E_c] (robot, slot) flat
+        cand_src = way_id[cand_flat[picked]]
+        cand_dst = robots[picked // CANDIDATES]
+        cand_len = (picked % CANDIDATES != 0).float()  # 0 for the stay edge, 1 for a motion edge
 
         src = torch.cat([motion_src, cand_src, cand_dst])
         dst = torch.cat([motion_dst, cand_dst, cand_src])
-        motion_len = (pos[motion_src] - pos[motion_dst]).norm(dim=-1) / pool.cell_size
-        edge_attr = torch.cat([motion_len, cand_len, cand_len]).unsqueeze(-1)
+        # Waypoints are grid cells: every motion edge is one cell long.
+        edge_attr = torch.cat([torch.ones(motion_src.numel(), device=device), cand_len, cand_len]).unsqueeze(-1)
         candidate = torch.zeros(src.numel(), dtype=torch.bool, device=device)
         candidate[motion_src.numel() : motion_src.numel() + cand_src.numel()] = True
         return GraphBatch(
