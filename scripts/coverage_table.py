@@ -183,10 +183,26 @@ def main() -> None:
     ]
     print("## Exploration\n\n" + extra_table(root, explore) + "\n")
     zero = [
-        (f"{task}, 100 robots, whole map", run, "full_map_n100", policy)
+        row
         for task, run in (("coverage", "bc_mlp_K9"), ("exploration", "explore_mlp_K9"))
-        for policy in ("trained", "coverage_greedy", "random")
+        for row in [
+            *[
+                (f"{task}, 100 robots, whole map", run, "full_map_n100", p)
+                for p in ("trained", "coverage_greedy", "random")
+            ],
+            (f"{task}, 100 robots, whole map", run, "full_map_n100_vrp_pyvrp", "vrp_pyvrp"),
+        ]
     ]
+    after = [
+        ("K = 13, BC (the table's GN-MLP)", "bc_mlp_K13", "best", "trained"),
+        ("K = 13, BC then PPO (16k transitions)", "ppo_mlp_K13", "best", "trained"),
+        ("K = 13, BC then DAgger (9.6k transitions)", "dagger_mlp_K13", "best", "trained"),
+        ("K = 13, the expert", "bc_mlp_K13", "vrp_ortools", "vrp_ortools"),
+        ("K = 19, BC (the table's GN-MLP)", "bc_mlp_K19", "best", "trained"),
+        ("K = 19, BC then DAgger (9.6k transitions)", "dagger_mlp_K19", "best", "trained"),
+        ("K = 19, the expert", "bc_mlp_K19", "vrp_ortools", "vrp_ortools"),
+    ]
+    print("## After cloning: DAgger and PPO (GN-MLP)\n\n" + extra_table(root, after) + "\n")
     print("## Zero-shot: 100 robots on the whole map\n\n" + extra_table(root, zero) + "\n")
     plot(rewards, times, docs / "coverage_vs_K.png")
     print(f"written {docs / 'coverage_vs_K.png'}")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Coverage and exploration on the original's real map: record, train, evaluate — docs/results/coverage.md.
 #
-#   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval explore zero-shot timing
+#   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval after explore zero-shot timing
 #                                                       (none given: all, in that order)
 #   KS="3 5 9 13 19" (default): the receptive fields / expert horizons compared.
 #
@@ -12,6 +12,8 @@
 #            6,400 transitions = 3,200 Adam steps of 32 states, lr 1e-3), runs/coverage/bc_{mlp,linear}_K<K>.
 # eval:      per run, `swarmgnn eval` of its best checkpoint on 100 episodes (seed 10000) beside random, idle
 #            and greedy within K hops, and the VRP expert at horizon K on OR-Tools and on PyVRP (same episodes).
+# after:     from the K = 13 and 19 GN-MLP policies: DAgger against the same expert (configs/cov_gn_dagger.yaml,
+#            9,600 transitions), and from K = 13 PPO fine-tuning (configs/cov_gn_ppo.yaml, 16,000), evaluated alike.
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
@@ -70,6 +72,21 @@ stage_eval() {
   done
 }
 
+stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's best checkpoint
+  for k in 13 19; do
+    local run="$RUNS/dagger_mlp_K$k"
+    [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
+      --no-progress task.options.horizon="$k" model.options.actor.steps="$k" \
+      train.init_from="$RUNS/bc_mlp_K$k/checkpoints/best.pt"
+    evaluate "$run" best
+  done
+  local run="$RUNS/ppo_mlp_K13"
+  [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_ppo.yaml --out "$run" --force \
+    --no-progress task.options.horizon=13 model.options.actor.steps=13 \
+    train.init_from="$RUNS/bc_mlp_K13/checkpoints/best.pt"
+  evaluate "$run" best
+}
+
 stage_explore() {
   local k=$EXPLORE_K run="$RUNS/explore_mlp_K$EXPLORE_K"
   record "$RUNS/data/explore_vrp_ortools_K$k.pt" "$k" "${EXPLORE[@]}"
@@ -93,5 +110,5 @@ stage_timing() {
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(record train eval explore zero-shot timing)
+[ ${#stages[@]} -eq 0 ] && stages=(record train eval after explore zero-shot timing)
 for stage in "${stages[@]}"; do "stage_$stage"; done
