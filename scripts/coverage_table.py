@@ -126,20 +126,32 @@ def batched_timing_table(root: Path) -> str:
     return "\n".join(lines)
 
 
+COLOURS = {
+    "VRP, OR-Tools": "tab:blue",
+    "VRP, PyVRP": "tab:orange",
+    "GN-MLP": "tab:green",
+    "GN-Linear": "tab:red",
+    "greedy": "tab:purple",
+    "random": "tab:brown",
+}
+
+
 def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | None]], out: Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     for label, values in rewards.items():
         points = [(k, v) for k, v in zip(KS, values, strict=True) if v is not None]
         if points:
-            left.plot(*zip(*points, strict=True), marker="o", label=label)
+            left.plot(*zip(*points, strict=True), marker="o", label=label, color=COLOURS[label])
     left.set_xlabel("K (receptive field = expert horizon, hops)")
     left.set_ylabel("mean episode reward (points visited)")
     left.legend(fontsize=8)
     left.grid(alpha=0.3)
     for label, values in times.items():
+        if len(values) != len(KS):  # no timing.json yet
+            continue
         points = [(k, v * 1000) for k, v in zip(KS, values, strict=True) if v is not None]
         if points:
-            right.plot(*zip(*points, strict=True), marker="o", label=label)
+            right.plot(*zip(*points, strict=True), marker="o", label=label, color=COLOURS[label])
     right.set_yscale("log")
     right.set_xlabel("K")
     right.set_ylabel("ms per episode (one environment)")

@@ -30,8 +30,9 @@ TINY = {
     "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,), "expert_sizes": ((2, 10),)},
     "render": {"sizes": (2,), "seconds": 0.05},
     "task_allocation": {"sizes": (2,), "seconds": 0.05},
+    "coverage": {"sizes": (2,), "seconds": 0.02, "depths": (3,), "horizons": (5,), "full_map_vrp_steps": 0},
 }
-PLOTS = {"graphs", "models"}
+PLOTS = {"graphs", "models", "coverage"}
 
 
 @functools.cache
@@ -63,6 +64,7 @@ def _nested_keys(results: dict) -> dict[str, set[str]]:
         "flocking",
         "render",
         "task_allocation",
+        "coverage",
     ],
 )
 def test_tiny_run_has_the_full_runs_keys_and_writes_its_files(bench, tmp_path):
