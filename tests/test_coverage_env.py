@@ -153,3 +153,5 @@ def test_bad_options_are_refused():
         lattice_env(exploration=True, sense_range=1.0)
     with pytest.raises(ConfigError, match="n_agents"):
         lattice_env(n_agents=100)
+    with pytest.raises(ConfigError, match="task.topology: does not apply"):
+        make_task("coverage", topology="radius")
