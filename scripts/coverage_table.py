@@ -212,6 +212,7 @@ def main() -> None:
         ("K = 13, the expert", "bc_mlp_K13", "vrp_ortools", "vrp_ortools"),
         ("K = 19, BC (the table's GN-MLP)", "bc_mlp_K19", "best", "trained"),
         ("K = 19, BC then DAgger (9.6k transitions)", "dagger_mlp_K19", "best", "trained"),
+        ("K = 19, then a second DAgger round (12.8k, beta 0.3, lr 3e-4)", "dagger2_mlp_K19", "best", "trained"),
         ("K = 19, the expert", "bc_mlp_K19", "vrp_ortools", "vrp_ortools"),
     ]
     print("## After cloning: DAgger and PPO (GN-MLP)\n\n" + extra_table(root, after) + "\n")

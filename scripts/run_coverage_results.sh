@@ -13,7 +13,8 @@
 # eval:      per run, `swarmgnn eval` of its best checkpoint on 100 episodes (seed 10000) beside random, idle
 #            and greedy within K hops, and the VRP expert at horizon K on OR-Tools and on PyVRP (same episodes).
 # after:     from the K = 13 and 19 GN-MLP policies: DAgger against the same expert (configs/cov_gn_dagger.yaml,
-#            9,600 transitions), and from K = 13 PPO fine-tuning (configs/cov_gn_ppo.yaml, 16,000), evaluated alike.
+#            9,600 transitions; at K = 19 a second round of 12,800), and from K = 13 PPO fine-tuning
+#            (configs/cov_gn_ppo.yaml, 16,000), evaluated alike.
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
@@ -80,7 +81,14 @@ stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's
       train.init_from="$RUNS/bc_mlp_K$k/checkpoints/best.pt"
     evaluate "$run" best
   done
-  local run="$RUNS/ppo_mlp_K13"
+  # A second DAgger round at K = 19 from the first one's best: beta from 0.3, lr 3e-4, 12,800 transitions.
+  local run="$RUNS/dagger2_mlp_K19"
+  [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
+    --no-progress task.options.horizon=19 model.options.actor.steps=19 \
+    train.init_from="$RUNS/dagger_mlp_K19/checkpoints/best.pt" learner.options.beta_start=0.3 \
+    learner.options.lr=0.0003 train.total_transitions=12800
+  evaluate "$run" best
+  run="$RUNS/ppo_mlp_K13"
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_ppo.yaml --out "$run" --force \
     --no-progress task.options.horizon=13 model.options.actor.steps=13 \
     train.init_from="$RUNS/bc_mlp_K13/checkpoints/best.pt"
