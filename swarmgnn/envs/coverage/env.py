@@ -16,6 +16,7 @@ from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.spaces import EdgeChoiceActions
 from swarmgnn.envs.coverage.claims import resolve_claims
 from swarmgnn.envs.coverage.graph import CANDIDATES, CoverageGraphBuilder, WindowPool, candidate_nodes
+from swarmgnn.graphs.hops import multi_source_hops
 
 METRICS = ("coverage", "covered", "points", "steps_to_full_coverage", "redundant_visits")
 PLAN_TARGETS = ("known", "all")
@@ -170,15 +171,19 @@ class CoverageEnv:
         sizes = pool.sizes[window]
         # Start region: whole hop rings around a random node until they hold start_density * N nodes.
         root = torch.where(valid, self._uniform(r, valid.shape[1]), -1.0).argmax(1)
-        hops = self._hops_from(root, neighbors, valid, torch.clamp(sizes, max=self.start_density * n))
-        region = hops >= 0
+        rows = torch.arange(r, device=self.device).unsqueeze(1)
+        at_root = torch.zeros_like(valid)
+        at_root[rows.squeeze(1), root] = True
+        hops = multi_source_hops(neighbors, valid, at_root)  # [R, M]
+        need = torch.clamp(sizes, max=self.start_density * n)
+        radius = hops.sort(1).values.gather(1, (need - 1).unsqueeze(1))  # the ring that reaches `need` nodes
+        region = hops <= radius
         starts = torch.where(region, self._uniform(*region.shape), -1.0).topk(n, dim=1).indices  # distinct
         # Points of interest: a uniform poi_fraction of the window's waypoints.
         want = (self.poi_fraction * sizes.double()).floor().long()
         score = torch.where(valid, self._uniform(*valid.shape), 2.0)
         rank = score.argsort(1).argsort(1)
         poi = rank < want.unsqueeze(1)
-        rows = torch.arange(r, device=self.device).unsqueeze(1)
         unvisited = poi.clone()
         unvisited[rows, starts] = False
         self.window[envs] = window
@@ -190,27 +195,6 @@ class CoverageEnv:
         self._return[envs] = 0.0
         self._redundant[envs] = 0.0
         self._full_at[envs] = self.max_steps
-
-    def _hops_from(self, root: Tensor, neighbors: Tensor, valid: Tensor, need: Tensor) -> Tensor:
-        """`[R, M]` hop distance from `root [R]`, only for the smallest whole rings holding `need [R]`
-        nodes (-1 elsewhere)."""
-        r, m = valid.shape
-        hops = torch.full((r, m), -1, dtype=torch.long, device=self.device)
-        rows = torch.arange(r, device=self.device)
-        hops[rows, root] = 0
-        reached = hops >= 0
-        ring = 0
-        while True:
-            done = reached.sum(1) >= need
-            if bool(done.all()):
-                return hops
-            ring += 1
-            seen = reached.gather(1, neighbors.clamp_min(0).flatten(1)).view_as(neighbors) & (neighbors >= 0)
-            grow = valid & ~reached & seen.any(-1) & ~done.unsqueeze(1)
-            if not bool(grow.any()):
-                return hops
-            hops[grow] = ring
-            reached |= grow
 
     def _sensed(self, window: Tensor, robot_node: Tensor, valid: Tensor) -> Tensor:
         """`[R, M]` waypoints within `sense_range` of a robot."""
