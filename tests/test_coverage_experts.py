@@ -21,7 +21,8 @@ from swarmgnn.experts.coverage import (
     multi_source_hops,
     slot_toward,
 )
-from swarmgnn.experts.routing import VRPCoverageExpert, adjacency, solve_routes
+from swarmgnn.experts.routing import VRPCoverageExpert, solve_routes
+from swarmgnn.graphs.hops import adjacency
 
 SPACE = EdgeChoiceActions(max_candidates=5)
 MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))

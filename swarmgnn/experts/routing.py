@@ -21,11 +21,11 @@ import torch
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 from pyvrp.stop import MaxIterations, MaxRuntime
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 from torch import Tensor
 
 from swarmgnn.core.spaces import ActionSpace
 from swarmgnn.experts.coverage import greedy_slots, slot_toward, target_mask
+from swarmgnn.graphs.hops import adjacency, hops_from
 
 DROP_PENALTY = 500  # cost of leaving a target out of every route (gym-flock's penalty_multiplier)
 FORBIDDEN = 10**6  # hop cost of an arc no route may take (more than any horizon)
@@ -36,23 +36,6 @@ PYVRP_SEED = 0
 
 class SolverFailure(RuntimeError):
     """The routing solver returned no solution (or no feasible one)."""
-
-
-def adjacency(neighbors: np.ndarray, node_valid: np.ndarray) -> csr_matrix:
-    """The motion graph of one environment as a CSR matrix `[M, M]` (1 per directed edge), from its
-    neighbour table `neighbors [M, D]` (-1 padded) and `node_valid [M]`."""
-    m, d = neighbors.shape
-    rows = np.repeat(np.arange(m), d)
-    cols = neighbors.reshape(-1)
-    keep = (cols >= 0) & node_valid[rows]
-    rows, cols = rows[keep], cols[keep]
-    return csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(m, m))
-
-
-def hops_from(graph: csr_matrix, sources: np.ndarray) -> np.ndarray:
-    """Hop distances `[S, M]` (float, inf where unreachable) from each node of `sources [S]` (repeats allowed)."""
-    unique, inverse = np.unique(sources, return_inverse=True)
-    return shortest_path(graph, directed=False, unweighted=True, indices=unique)[inverse]
 
 
 def _penalty(drop_penalty: int, robots: int, horizon: int) -> int:

@@ -1,9 +1,13 @@
 """Hop distances on graphs given as neighbour tables `[B, M, D]` (local ids, -1 padded), for all B
-graphs at once: breadth-first search as repeated relaxation, one hop per iteration."""
+graphs at once (`multi_source_hops`: breadth-first search as repeated relaxation, one hop per
+iteration), or of one graph on the CPU through scipy (`adjacency`, `hops_from`)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 from torch import Tensor
 
 UNREACHED = 2**40  # the hop distance of a node no source reaches (within the hop limit)
@@ -34,3 +38,20 @@ def multi_source_hops(
         distance = relaxed
         hops += 1
     return distance
+
+
+def adjacency(neighbors: np.ndarray, node_valid: np.ndarray) -> csr_matrix:
+    """The motion graph of one environment as a CSR matrix `[M, M]` (1 per directed edge), from its
+    neighbour table `neighbors [M, D]` (-1 padded) and `node_valid [M]`."""
+    m, d = neighbors.shape
+    rows = np.repeat(np.arange(m), d)
+    cols = neighbors.reshape(-1)
+    keep = (cols >= 0) & node_valid[rows]
+    rows, cols = rows[keep], cols[keep]
+    return csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(m, m))
+
+
+def hops_from(graph: csr_matrix, sources: np.ndarray) -> np.ndarray:
+    """Hop distances `[S, M]` (float, inf where unreachable) from each node of `sources [S]` (repeats allowed)."""
+    unique, inverse = np.unique(sources, return_inverse=True)
+    return shortest_path(graph, directed=False, unweighted=True, indices=unique)[inverse]

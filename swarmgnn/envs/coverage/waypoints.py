@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage, sparse
-from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.sparse.csgraph import connected_components
 
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.graphs.hops import adjacency, hops_from
 
 DIRECTIONS = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]], dtype=np.int64)
 """The motion directions in `(d_row, d_col)`, in the order of `WaypointGraph.neighbors`' columns."""
@@ -70,9 +71,7 @@ class WaypointGraph:
 
     def adjacency(self) -> sparse.csr_matrix:
         """`[M, M]` sparse 0/1 adjacency of the motion edges (symmetric)."""
-        edges = self.edges()
-        ones = np.ones(edges.shape[1], dtype=np.int8)
-        return sparse.csr_matrix((ones, (edges[0], edges[1])), shape=(self.num_nodes, self.num_nodes))
+        return adjacency(self.neighbors, np.ones(self.num_nodes, dtype=bool))
 
     def index_grid(self) -> np.ndarray:
         """`[H, W]` int64: the waypoint id of each cell, -1 where the cell is no waypoint."""
@@ -258,6 +257,5 @@ def hop_distances(graph: WaypointGraph, sources: np.ndarray) -> np.ndarray:
         raise ValueError(f"hop_distances: sources must be a 1-D array of ids in [0, {graph.num_nodes})")
     if sources.size == 0 or graph.num_nodes == 0:
         return np.zeros((sources.size, graph.num_nodes), dtype=np.int64)
-    dist = shortest_path(graph.adjacency(), directed=False, unweighted=True, indices=sources)
-    dist = np.asarray(dist).reshape(sources.size, graph.num_nodes)
+    dist = hops_from(graph.adjacency(), sources)
     return np.where(np.isfinite(dist), dist, -1).astype(np.int64)
