@@ -8,12 +8,13 @@ from swarmgnn.core.components import TaskConfig
 from swarmgnn.core.env import TeamEnv
 from swarmgnn.core.registry import Registry
 from swarmgnn.envs.coverage import CoverageTask
+from swarmgnn.envs.data_distribution import DataDistributionTask
 from swarmgnn.envs.flocking import PointFlockingTask
 from swarmgnn.envs.spec import TaskSpec, parse_task, split_task_kwargs
 from swarmgnn.envs.vmas.tasks import VMAS_TASKS
 
 TASKS: Registry[type[TaskConfig]] = Registry("task")
-for _task in (*VMAS_TASKS, PointFlockingTask, CoverageTask):
+for _task in (*VMAS_TASKS, PointFlockingTask, CoverageTask, DataDistributionTask):
     TASKS.add(_task)
 
 

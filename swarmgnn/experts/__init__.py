@@ -17,6 +17,7 @@ from swarmgnn.experts.baselines import (
     ObstacleAvoidingExpert,
     RandomExpert,
 )
+from swarmgnn.experts.communication import MSTExpert, RandomFloodingExpert, RoundRobinExpert
 from swarmgnn.experts.coverage import GreedyCoverageExpert, RandomCandidateExpert, greedy
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
@@ -86,6 +87,24 @@ EXPERTS.register(
     "vrp_ortools",
     "coverage: the paper's vehicle-routing expert on OR-Tools (PATH_CHEAPEST_ARC), re-solved each step in the horizon",
 )(vrp_ortools)
+EXPERTS.register(
+    "round_robin", "data_distribution: at step t robot t mod (N-1) exchanges with the robot nearest the origin"
+)(_deterministic(RoundRobinExpert))
+
+
+def _with_seed(expert_class: Callable[..., Expert]) -> ExpertFactory:
+    def make(action_space: ActionSpace, seed: int) -> Expert:
+        return expert_class(action_space, seed=seed)
+
+    return make
+
+
+EXPERTS.register("mst", "data_distribution: exchange with the minimum-spanning-tree parent with probability 0.08")(
+    _with_seed(MSTExpert)
+)
+EXPERTS.register(
+    "random_flooding", "data_distribution: push to a random robot with probability 0.06 (run it with protocol: push)"
+)(_with_seed(RandomFloodingExpert))
 EXPERTS.register("vrp_pyvrp", "coverage: the same prize-collecting routing problem solved by PyVRP")(vrp_pyvrp)
 # The default VRP expert is the one that covers more on the same episodes: PyVRP (docs/results/coverage.md).
 EXPERTS.register("vrp", "coverage: the default VRP expert, vrp_pyvrp (it covers more than vrp_ortools)")(vrp_pyvrp)
@@ -99,9 +118,12 @@ __all__ = [
     "GreedyCoverageExpert",
     "IdleExpert",
     "LocalFlockingExpert",
+    "MSTExpert",
     "NearestTaskExpert",
     "ObstacleAvoidingExpert",
     "PotentialFieldExpert",
     "RandomExpert",
+    "RandomFloodingExpert",
+    "RoundRobinExpert",
     "VRPCoverageExpert",
 ]

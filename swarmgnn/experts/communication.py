@@ -1,0 +1,124 @@
+"""Communication baselines of the data-distribution task (the original's three), batched.
+
+Each maps the task's state (`pos [B, N, 2]`, `step [B]`, `power_levels [L]`) to candidate slots
+`[B, N]` (`envs/data_distribution/slots.py`: slot 0 is silence). All of them transmit at the
+highest power level.
+
+- `RoundRobinExpert`: at step t, robot `t mod (N - 1)` (skipping the robot nearest the origin)
+  exchanges with the robot nearest the origin; the others are silent (two-way protocol).
+- `MSTExpert`: each robot exchanges with its parent in the minimum spanning tree of the distances
+  with probability p (two-way). The tree is rooted where the original's leaf peeling ends: leaves
+  are removed in rounds, each taking the neighbour left as its parent; the root stays silent (the
+  original's root addresses robot N - 1 through a -1 index: a quirk not kept).
+- `RandomFloodingExpert`: each robot pushes to a uniformly random robot (itself: silence) with
+  probability p (the original runs it on the push protocol).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from swarmgnn.core.spaces import ActionSpace
+from swarmgnn.envs.data_distribution.slots import slot_of_target
+
+DEFAULT_MST_P = 0.08  # the original's tuned values at 40 stationary robots (tuned-power.csv, 250 m)
+DEFAULT_FLOODING_P = 0.06
+
+
+def _full_power(state: dict[str, Tensor]) -> tuple[int, int]:
+    levels = state["power_levels"]
+    return int(levels.numel()), int(levels.argmax())
+
+
+def minimum_spanning_tree(pos: Tensor) -> Tensor:
+    """`[B, N, N]` bool adjacency of the Euclidean minimum spanning tree of `pos [B, N, 2]` (Prim's
+    algorithm, batched over environments; N - 1 growth steps)."""
+    b, n, _ = pos.shape
+    dist = torch.cdist(pos.double(), pos.double())
+    tree = torch.zeros(b, n, n, dtype=torch.bool, device=pos.device)
+    inside = torch.zeros(b, n, dtype=torch.bool, device=pos.device)
+    inside[:, 0] = True
+    best = dist[:, 0].clone()  # distance of each outside node to the tree
+    link = torch.zeros(b, n, dtype=torch.long, device=pos.device)  # its nearest tree node
+    envs = torch.arange(b, device=pos.device)
+    for _ in range(n - 1):
+        nxt = best.masked_fill(inside, float("inf")).argmin(dim=1)
+        tree[envs, nxt, link[envs, nxt]] = True
+        tree[envs, link[envs, nxt], nxt] = True
+        inside[envs, nxt] = True
+        closer = dist[envs, nxt] < best
+        link = torch.where(closer, nxt.unsqueeze(1), link)
+        best = torch.minimum(best, dist[envs, nxt])
+    return tree
+
+
+def peel_parents(tree: Tensor) -> Tensor:
+    """`[B, N]` parent of every node of trees `[B, N, N]` by leaf peeling: in each round every
+    current leaf takes its one remaining neighbour as parent and is removed; of the last two nodes
+    the lower index takes the other as parent. The last node is the root (-1)."""
+    b, n, _ = tree.shape
+    adj = tree.clone()
+    parent = torch.full((b, n), -1, dtype=torch.long, device=tree.device)
+    removed = torch.zeros(b, n, dtype=torch.bool, device=tree.device)
+    idx = torch.arange(n, device=tree.device)
+    for _ in range(n):
+        degree = adj.sum(2)
+        leaf = (degree == 1) & ~removed
+        if not bool(leaf.any()):
+            break
+        neighbour = adj.to(torch.uint8).argmax(2)  # the one neighbour of a leaf
+        # Two leaves joined to each other (the last edge): only the lower index peels.
+        pair = leaf & leaf.gather(1, neighbour) & (neighbour < idx)
+        peel = leaf & ~pair
+        parent = torch.where(peel, neighbour, parent)
+        removed |= peel
+        adj &= ~(peel.unsqueeze(2) | peel.unsqueeze(1))
+    return parent
+
+
+class RoundRobinExpert:
+    def __init__(self, action_space: ActionSpace) -> None:
+        self.action_space = action_space
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        pos = state["pos"]
+        b, n, _ = pos.shape
+        levels, level = _full_power(state)
+        centre = pos.pow(2).sum(-1).argmin(dim=1)  # [B]
+        turn = state["step"].long() % (n - 1)
+        turn = torch.where(turn < centre, turn, turn + 1)
+        target = torch.arange(n, device=pos.device).expand(b, n).clone()
+        target[torch.arange(b, device=pos.device), turn] = centre
+        return slot_of_target(target, levels, level)
+
+
+class MSTExpert:
+    def __init__(self, action_space: ActionSpace, p: float = DEFAULT_MST_P, seed: int = 0) -> None:
+        self.action_space, self.p = action_space, float(p)
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        pos = state["pos"]
+        b, n, _ = pos.shape
+        levels, level = _full_power(state)
+        parent = peel_parents(minimum_spanning_tree(pos))
+        own = torch.arange(n, device=pos.device).expand(b, n)
+        talk = torch.rand(b, n, generator=self.generator).to(pos.device) < self.p
+        target = torch.where(talk & (parent >= 0), parent, own)
+        return slot_of_target(target, levels, level)
+
+
+class RandomFloodingExpert:
+    def __init__(self, action_space: ActionSpace, p: float = DEFAULT_FLOODING_P, seed: int = 0) -> None:
+        self.action_space, self.p = action_space, float(p)
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        pos = state["pos"]
+        b, n, _ = pos.shape
+        levels, level = _full_power(state)
+        pick = torch.randint(0, n, (b, n), generator=self.generator).to(pos.device)
+        talk = torch.rand(b, n, generator=self.generator).to(pos.device) < self.p
+        target = torch.where(talk, pick, torch.arange(n, device=pos.device).expand(b, n))
+        return slot_of_target(target, levels, level)
