@@ -31,8 +31,9 @@ TINY = {
     "render": {"sizes": (2,), "seconds": 0.05},
     "task_allocation": {"sizes": (2,), "seconds": 0.05},
     "coverage": {"sizes": (2,), "seconds": 0.02, "depths": (3,), "horizons": (5,), "full_map_vrp_steps": 0},
+    "data_distribution": {"sizes": (5,), "num_envs": 2, "seconds": 0.02},
 }
-PLOTS = {"graphs", "models", "coverage"}
+PLOTS = {"graphs", "models", "coverage", "data_distribution"}
 
 
 @functools.cache
@@ -65,6 +66,7 @@ def _nested_keys(results: dict) -> dict[str, set[str]]:
         "render",
         "task_allocation",
         "coverage",
+        "data_distribution",
     ],
 )
 def test_tiny_run_has_the_full_runs_keys_and_writes_its_files(bench, tmp_path):

@@ -23,6 +23,8 @@ bench_app = typer.Typer(
     help="speed benchmarks, as ratios against reference runs in the same process", no_args_is_help=True
 )
 
+PLOTTED = ("graphs", "models", "coverage", "data_distribution")  # the benchmarks that write a .png
+
 Quick = Annotated[
     bool, typer.Option("--quick", help="fewer sizes and shorter budgets (under a minute), the same JSON keys")
 ]
@@ -32,7 +34,7 @@ def _out(bench: str) -> Any:
     return typer.Option(
         "--out",
         "-o",
-        help=f"JSON results; the .md{' and .png' if bench in ('graphs', 'models', 'coverage') else ''} beside it",
+        help=f"JSON results; the .md{' and .png' if bench in PLOTTED else ''} beside it",
     )
 
 
@@ -294,6 +296,38 @@ def coverage(
         "threads": threads,
     }
     _run("coverage", quick, out, given, threads=threads, **opts)
+
+
+@bench_app.command("data_distribution")
+def data_distribution(
+    quick: Quick = False,
+    out: Annotated[Path, _out("data_distribution")] = Path("docs/results/bench_data_distribution.json"),
+    seconds: Annotated[
+        float | None,
+        typer.Option(help=f"time budget per measurement ({_default('data_distribution', 'seconds', ' s')})"),
+    ] = None,
+    sizes: Annotated[str | None, typer.Option(help=f"team sizes N ({_default('data_distribution', 'sizes')})")] = None,
+    num_envs: Annotated[
+        int | None,
+        typer.Option(help=f"environments B of the batched env ({_default('data_distribution', 'num_envs')})"),
+    ] = None,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """data_distribution env robot-steps/s at each N (B environments) vs the per-robot numpy reference."""
+    try:
+        _check_out(out)
+        opts = settings(
+            "data_distribution",
+            quick,
+            seconds=_positive(seconds, "--seconds"),
+            sizes=_ints(sizes, "--sizes"),
+            num_envs=_at_least_one(num_envs, "--num-envs"),
+        )
+        _at_least_one(threads, "--threads")
+    except SwarmgnnError as err:
+        _fail(err)
+    given = {"seconds": seconds, "sizes": sizes, "num_envs": num_envs, "threads": threads}
+    _run("data_distribution", quick, out, given, threads=threads, **opts)
 
 
 def _run_by_sizes(bench: str, quick: bool, out: Path, seconds: float | None, sizes: str | None, threads: int) -> None:

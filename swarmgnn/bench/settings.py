@@ -53,6 +53,7 @@ FULL: dict[str, dict[str, Any]] = {
         "horizons": (5, 19),
         "full_map_vrp_steps": 2,
     },
+    "data_distribution": {"sizes": (40, 100, 400), "num_envs": 32, "seconds": 3.0},
 }
 
 QUICK: dict[str, dict[str, Any]] = {
@@ -74,6 +75,7 @@ QUICK: dict[str, dict[str, Any]] = {
     "render": {"sizes": (64, 256), "seconds": 0.5},
     "task_allocation": {"sizes": (64, 256), "seconds": 0.5},
     "coverage": {"sizes": (64, 256), "seconds": 0.3, "depths": (3, 5), "horizons": (5,), "full_map_vrp_steps": 0},
+    "data_distribution": {"sizes": (40, 100), "num_envs": 8, "seconds": 0.3},
 }
 
 BENCHES = tuple(FULL)
