@@ -17,7 +17,19 @@ shows environment 0 of a one-environment batch:
   `unvisited` `[B, M]` (coverage): its motion edges (`neighbors` `[B, M, 4]`) thin grey, the
   unvisited points of interest red, the other waypoints light blue; waypoints not yet `known`
   `[B, M]` (exploration) very faint and without edges. The robots are then green dots over each
-  robot's route so far (its positions in the frames up to this one), a line of its own colour.
+  robot's route so far (its positions in the frames up to this one), a line of its own colour;
+- the square arena `[-h, h]^2` where the state has its half side `state["half_side"]` `[B]`;
+- the transmissions of the step, where the env keeps them (data distribution): `env.last_target`
+  `[B, N]` (whom each robot addressed, -1 silent) and `env.last_phases`, one object per
+  transmission phase with `sender`, `direct` and `delivered` `[B, N]` (`transmissions`). Frame t
+  shows the robots where step t found them and the links of step t as arrows sender -> receiver:
+  the first phase's addressed deliveries dark blue, the answers of a two-way step's second phase
+  (every addressed receiver answers its sender) green, all arcs bent the same way round so that a
+  request and its answer lie side by side; receptions overheard by robots that were not addressed in a
+  lighter shade of their phase's colour; attempted transmissions that did not arrive (addressed
+  but not delivered, collisions) red, answers dashed. The robots are then black dots;
+- the age of information, where the step's info has `info["aoi"]` `[B]`: in the title and as a
+  curve over the episode in a panel below the scene.
 
 The view is square and of one size for the whole episode (the largest extent of the robots,
 goals, obstacle and waypoints in any frame); each frame centres it on what that frame shows, so
@@ -38,12 +50,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import FancyArrowPatch  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from swarmgnn.core.env import Observation, TeamEnv  # noqa: E402
+from swarmgnn.core.env import Observation, StepResult, TeamEnv  # noqa: E402
 from swarmgnn.core.errors import ConfigError  # noqa: E402
 from swarmgnn.experiment.build import build_task  # noqa: E402
 from swarmgnn.experiment.config import ExperimentConfig  # noqa: E402
-from swarmgnn.experiment.evaluate import TRAINED, expert_policy, greedy_policy, load_trained_net  # noqa: E402
+from swarmgnn.experiment.evaluate import TRAINED, Policy, expert_policy, greedy_policy, load_trained_net  # noqa: E402
 from swarmgnn.experiment.layout import check_output, write_output  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
@@ -51,8 +66,14 @@ MAX_FPS = 100  # a GIF frame lasts a whole number of 10 ms ticks
 MIN_HALF_WIDTH = 1.2  # the VMAS tasks' arena is [-1, 1]^2; smaller views only zoom in on a tight team
 FIGURE_INCHES, DPI = 4, 80
 MAX_FIGURE_INCHES, WAYPOINTS_PER_INCH = 10, 16  # large waypoint graphs get larger frames, up to this
+LINK_FIGURE_INCHES = 5  # frames that show transmissions: room for the arrows' heads
 AXES_SHARE = 0.9  # about the share of the figure's side the axes take (tight layout, title)
 WAYPOINT_COLOURS = {"unvisited": "tab:red", "other": "lightskyblue", "hidden": "0.9"}
+PHASE_COLOURS = ("#1f4e9c", "#2ca02c")  # addressed deliveries of the first phase (requests), the second (answers)
+OVERHEARD_COLOURS = ("#9db8e3", "#a8dba8")  # the same hues, lighter: receptions that were not addressed
+FAILED_COLOUR = "#d62728"  # tab:red
+LINK_BEND = 0.1  # arc3 curvature of the link arrows: i -> j and j -> i bend to opposite sides
+AOI_PANEL_SHARE = 0.3  # the AoI panel's height, a share of the scene's side
 
 
 @dataclass
@@ -95,6 +116,54 @@ def waypoint_view(state: dict[str, torch.Tensor]) -> WaypointView | None:
 
 
 @dataclass
+class PhaseLinks:
+    """Environment 0's links in one transmission phase, each `[K, 2]` robot indices (from, to)."""
+
+    delivered: np.ndarray  # addressed messages that arrived: sender -> addressee
+    overheard: np.ndarray  # messages received by a robot they were not addressed to: sender -> receiver
+    failed: np.ndarray  # addressed messages that did not arrive: sender -> addressee
+
+    def count(self) -> int:
+        """All links of the phase."""
+        return len(self.delivered) + len(self.overheard) + len(self.failed)
+
+
+def _pairs(source: torch.Tensor, target: torch.Tensor) -> np.ndarray:
+    """`[K, 2]` int64 of two `[K]` index tensors."""
+    return torch.stack([source, target], dim=1).cpu().numpy().astype(np.int64).reshape(-1, 2)
+
+
+def transmissions(env: TeamEnv) -> list[PhaseLinks] | None:
+    """The links of environment 0 in the env's last step, one `PhaseLinks` per transmission phase,
+    where the env keeps `last_target` `[B, N]` and `last_phases` (data distribution), else None.
+
+    A phase's receptions are read off its `sender` `[B, N]` (whose message each robot received, -1
+    none) and `direct` (whether the robot was that message's addressee). Its attempts are the first
+    phase's `last_target`; in every later phase each addressed receiver of the phase before answers
+    its sender (the two-way protocol). An attempt failed where its phase's `delivered` is False.
+    """
+    target, phases = getattr(env, "last_target", None), getattr(env, "last_phases", None)
+    if target is None or phases is None:
+        return None
+    attempted = target[0]
+    robots = torch.arange(attempted.numel(), device=attempted.device)
+    links = []
+    for phase in phases:
+        sender, direct, delivered = phase.sender[0], phase.direct[0].bool(), phase.delivered[0].bool()
+        heard = sender >= 0
+        tried = attempted >= 0
+        links.append(
+            PhaseLinks(
+                delivered=_pairs(sender[heard & direct], robots[heard & direct]),
+                overheard=_pairs(sender[heard & ~direct], robots[heard & ~direct]),
+                failed=_pairs(robots[tried & ~delivered], attempted[tried & ~delivered]),
+            )
+        )
+        attempted = torch.where(heard & direct, sender, torch.full_like(sender, -1))
+    return links
+
+
+@dataclass
 class Scene:
     """What one frame shows of environment 0, as numpy arrays."""
 
@@ -109,10 +178,15 @@ class Scene:
     boxes: np.ndarray | None = None  # [O, 2] centres
     box_size: np.ndarray | None = None  # [O, 2] lengths along x and y
     waypoints: WaypointView | None = None
+    arena: float | None = None  # the half side of the square arena [-h, h]^2
+    links: list[PhaseLinks] | None = None  # the step's transmissions, one entry per phase
+    aoi: float | None = None  # the age of information after the step
 
     def points(self) -> np.ndarray:
-        """Every point the view should hold: robots, goals, tasks, waypoints and the obstacles' extents."""
+        """Every point the view should hold: robots, goals, tasks, waypoints, the arena and the obstacles' extents."""
         parts = [self.pos]
+        if self.arena is not None:
+            parts.append(np.array([[-self.arena, -self.arena], [self.arena, self.arena]]))
         if self.waypoints is not None:
             parts.append(self.waypoints.pos)
         if self.goals is not None:
@@ -158,7 +232,17 @@ def scene_of(env: TeamEnv, obs: Observation) -> Scene:
         boxes=numpy("boxes"),
         box_size=numpy("box_size"),
         waypoints=waypoint_view(state),
+        arena=float(state["half_side"][0]) if "half_side" in state else None,
     )
+
+
+def add_step(scene: Scene, env: TeamEnv, result: StepResult) -> Scene:
+    """`scene` (environment 0 before a step) with what the step did: its transmissions
+    (`transmissions`) and the age of information it left (`info["aoi"]`), where the env reports them."""
+    scene.links = transmissions(env)
+    if "aoi" in result.info:
+        scene.aoi = float(result.info["aoi"][0])
+    return scene
 
 
 def robot_edges(env: TeamEnv, obs: Observation) -> np.ndarray:
@@ -183,11 +267,12 @@ def half_width(scenes: list[Scene]) -> float:
 
 
 def figure_inches(scenes: list[Scene], half: float) -> float:
-    """The frames' side in inches: `FIGURE_INCHES`, or one inch per `WAYPOINTS_PER_INCH` waypoint
-    spacings across the view where that is more (up to `MAX_FIGURE_INCHES`)."""
+    """The frames' side in inches: `FIGURE_INCHES` (`LINK_FIGURE_INCHES` where they show
+    transmissions), or one inch per `WAYPOINTS_PER_INCH` waypoint spacings across the view where
+    that is more (up to `MAX_FIGURE_INCHES`)."""
     spacings = [scene.waypoints.spacing() for scene in scenes if scene.waypoints is not None]
     if not spacings or max(spacings) <= 0:
-        return FIGURE_INCHES
+        return LINK_FIGURE_INCHES if any(scene.links is not None for scene in scenes) else FIGURE_INCHES
     across = 2 * half / max(spacings)
     return float(np.clip(across / WAYPOINTS_PER_INCH, FIGURE_INCHES, MAX_FIGURE_INCHES))
 
@@ -214,6 +299,49 @@ def draw_waypoints(ax: plt.Axes, view: WaypointView, trail: np.ndarray | None, h
     return (2 * across) ** 2
 
 
+def draw_links(ax: plt.Axes, pos: np.ndarray, links: list[PhaseLinks]) -> None:
+    """The step's transmissions between the robots at `pos` `[N, 2]` onto `ax`, as arrows (module
+    docstring); a legend of the kinds above the axes."""
+    for index, phase in enumerate(links):
+        colour = PHASE_COLOURS[min(index, len(PHASE_COLOURS) - 1)]
+        light = OVERHEARD_COLOURS[min(index, len(OVERHEARD_COLOURS) - 1)]
+        style = "-" if index == 0 else "--"
+        kinds = (
+            (phase.overheard, light, 0.8, "-", 4.0),
+            (phase.failed, FAILED_COLOUR, 1.2, style, 5.0),
+            (phase.delivered, colour, 1.5, "-", 6.0),
+        )
+        for pairs, line_colour, width, line_style, zorder in kinds:
+            for source, target in pairs:
+                arrow = FancyArrowPatch(
+                    tuple(pos[source]), tuple(pos[target]),
+                    arrowstyle="-|>", mutation_scale=8, shrinkA=3, shrinkB=3,
+                    connectionstyle=f"arc3,rad={LINK_BEND}", color=line_colour,
+                    linewidth=width, linestyle=line_style, zorder=zorder,
+                )  # fmt: skip
+                ax.add_patch(arrow)
+    labels = ["request", "answer"][: len(links)] if len(links) > 1 else ["delivered"]
+    handles = [Line2D([], [], color=PHASE_COLOURS[i], linewidth=1.5) for i in range(len(labels))]
+    handles += [Line2D([], [], color=OVERHEARD_COLOURS[0], linewidth=1.2), Line2D([], [], color=FAILED_COLOUR)]
+    ax.legend(
+        handles, [*labels, "overheard", "failed"], loc="lower center", bbox_to_anchor=(0.5, 1.0),
+        ncol=len(handles), fontsize=6, frameon=False, handlelength=1.5, columnspacing=1.0, borderaxespad=0.2,
+    )  # fmt: skip
+
+
+def draw_aoi(ax: plt.Axes, aoi: np.ndarray, step: int) -> None:
+    """The age of information `aoi` `[T]` of the whole episode onto `ax`: its axes span the episode,
+    the curve runs up to `step`, a dot marks it."""
+    ax.plot(np.arange(step + 1), aoi[: step + 1], color="tab:purple", linewidth=1.2)
+    ax.scatter([step], [aoi[step]], s=10, color="tab:purple", zorder=3)
+    ax.set_xlim(0, max(len(aoi) - 1, 1))
+    ax.set_ylim(0, 1.05 * float(np.nanmax(aoi)) or 1.0)
+    ax.set_ylabel("AoI", fontsize=7)
+    ax.set_xlabel("step", fontsize=7, labelpad=1)
+    ax.tick_params(labelsize=6, length=2, pad=1)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
 def draw(
     scene: Scene,
     step: int,
@@ -222,14 +350,29 @@ def draw(
     arrow_scale: float,
     trail: np.ndarray | None = None,
     inches: float = FIGURE_INCHES,
+    aoi: np.ndarray | None = None,
 ) -> np.ndarray:
-    """One frame `[H, W, 3]` uint8 of side `inches` * `DPI` pixels; `trail` `[T, N, 2]`: the robots'
-    positions up to this frame (drawn as their routes where the scene has a waypoint graph)."""
-    fig, ax = plt.subplots(figsize=(inches, inches), dpi=DPI)
+    """One frame `[H, W, 3]` uint8 of width `inches` * `DPI` pixels (square, or taller by the AoI
+    panel where `aoi` `[T]`, the episode's age of information, is given); `trail` `[T, N, 2]`: the
+    robots' positions up to this frame (drawn as their routes where the scene has a waypoint graph)."""
+    if aoi is not None:
+        fig, (ax, aoi_ax) = plt.subplots(
+            2, 1, figsize=(inches, inches * (1 + AOI_PANEL_SHARE)), dpi=DPI,
+            gridspec_kw={"height_ratios": [1, AOI_PANEL_SHARE]},
+        )  # fmt: skip
+        draw_aoi(aoi_ax, aoi, step)
+    else:
+        fig, ax = plt.subplots(figsize=(inches, inches), dpi=DPI)
     pos = scene.pos
     robot_size, robot_colour = 12.0, "tab:blue"
     if scene.waypoints is not None:
         robot_size, robot_colour = draw_waypoints(ax, scene.waypoints, trail, half, inches), "tab:green"
+    if scene.arena is not None:
+        side = 2 * scene.arena
+        ax.add_patch(plt.Rectangle((-scene.arena, -scene.arena), side, side, fill=False, color="0.6", zorder=1))
+    if scene.links is not None:
+        draw_links(ax, pos, scene.links)
+        robot_size, robot_colour = 16.0, "black"
     if len(scene.edges):
         ax.add_collection(LineCollection(pos[scene.edges], colors="0.7", linewidths=0.6, zorder=1))
     if scene.goals is not None:
@@ -268,7 +411,9 @@ def draw(
     title = f"step {step}"
     if scene.waypoints is not None:
         title += f", {int(scene.waypoints.unvisited.sum())} points of interest left"
-    ax.set_title(title, fontsize=9)
+    if scene.aoi is not None:
+        title += f", AoI {scene.aoi:.2f}"
+    ax.set_title(title, fontsize=9, pad=14 if scene.links is not None else None)
     fig.tight_layout()
     fig.canvas.draw()
     image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -317,14 +462,28 @@ def episode_video(
         policy = greedy_policy(load_trained_net(config, run_dir, env, checkpoint))
     else:
         policy = expert_policy(policy_name, seed, field="--policy")
+    scenes = episode_scenes(env, policy, seed, max_frames)
+    return encode(episode_frames(env, scenes), suffix, fps)
+
+
+def episode_scenes(env: TeamEnv, policy: Policy, seed: int, max_frames: int | None = None) -> list[Scene]:
+    """One scene of environment 0 per step of an episode of `policy` from `env.reset(seed=seed)`,
+    until environment 0's episode ends, `env.max_steps` or `max_frames` (`add_step`: with what each
+    step did)."""
     obs = env.reset(seed=seed)
     scenes = []
     for _ in range(min(env.max_steps, max_frames or env.max_steps)):
-        scenes.append(scene_of(env, obs))
+        scene = scene_of(env, obs)
         result = env.step(policy(obs, env))
+        scenes.append(add_step(scene, env, result))
         obs = result.obs
         if bool(result.done[0]):
             break
+    return scenes
+
+
+def episode_frames(env: TeamEnv, scenes: list[Scene]) -> list[np.ndarray]:
+    """The frames of `scenes` of `env` (`draw`), in one view and of one size for the whole episode."""
     radius = getattr(getattr(env, "scenario", None), "agent_radius", None)
     half = half_width(scenes)
     speeds = [float(np.linalg.norm(s.vel, axis=1).max()) for s in scenes if s.vel is not None and len(s.vel)]
@@ -333,11 +492,12 @@ def episode_video(
     robot_radius = float(radius) if radius is not None else None
     trail = np.stack([scene.pos for scene in scenes])  # [T, N, 2]
     inches = figure_inches(scenes, half)
-    frames = [
-        draw(scene, step, half, robot_radius, arrow_scale, trail[: step + 1], inches)
+    has_aoi = bool(scenes) and all(scene.aoi is not None for scene in scenes)
+    aoi = np.array([scene.aoi for scene in scenes], dtype=np.float64) if has_aoi else None
+    return [
+        draw(scene, step, half, robot_radius, arrow_scale, trail[: step + 1], inches, aoi)
         for step, scene in enumerate(scenes)
     ]
-    return encode(frames, suffix, fps)
 
 
 def render_episode(
