@@ -31,21 +31,26 @@ def merge(buf: Tensor, sender: Tensor) -> Tensor:
     """Each robot j with `sender[j] = s >= 0` takes from s's buffer every entry newer than its own,
     with that entry's parent field, and then sets the parent of its entry of s to itself.
 
+    Only the receiving robots' rows are read and written (O(receivers x N), not O(B N^2)); every
+    sender's row is read as it was before the phase.
+
     Args:
-        buf: `[B, N, N, 7]` the buffers before the phase (every sender's buffer is read as it was).
+        buf: `[B, N, N, 7]` the buffers before the phase; updated in place and returned.
         sender: `[B, N]` long, -1 where the robot received nothing.
     Returns:
-        the new buffers `[B, N, N, 7]`.
+        `buf`, merged.
     """
-    b, n = sender.shape
-    has = sender >= 0
-    src = buf.gather(1, sender.clamp_min(0)[:, :, None, None].expand(b, n, n, FIELDS))  # [B, j, e, 7]: s_j's
-    newer = has.unsqueeze(-1) & (src[..., TIMESTAMP] > buf[..., TIMESTAMP])  # [B, j, e]
-    out = buf.clone()
-    out[..., :COPIED] = torch.where(newer.unsqueeze(-1), src[..., :COPIED], buf[..., :COPIED])
-    envs, robots = has.nonzero(as_tuple=True)
-    out[envs, robots, sender[envs, robots], PARENT] = robots.to(buf.dtype)
-    return out
+    envs, robots = (sender >= 0).nonzero(as_tuple=True)
+    if not envs.numel():
+        return buf
+    senders = sender[envs, robots]
+    src = buf[envs, senders]  # [R, N, 7], copies taken before any write
+    own = buf[envs, robots]
+    newer = (src[..., TIMESTAMP] > own[..., TIMESTAMP]).unsqueeze(-1)
+    own[..., :COPIED] = torch.where(newer, src[..., :COPIED], own[..., :COPIED])
+    own[torch.arange(envs.numel(), device=buf.device), senders, PARENT] = robots.to(buf.dtype)
+    buf[envs, robots] = own
+    return buf
 
 
 def age_of_information(buf: Tensor, time: Tensor) -> Tensor:
