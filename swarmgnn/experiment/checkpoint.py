@@ -84,11 +84,22 @@ def check_compatible(
         need = expected[key]
         if key == "model_options":
             have = _resolved_options(meta.get("model"), have)
+        if key == "action_space":
+            have, need = _sizeless(have), _sizeless(need)
         if have != need:
             where, have, need = _first_difference(key, have, need)
             raise RunError(
                 f"checkpoint: {str(path)!r} was saved with {where}={have!r}; this run needs {where}={need!r}"
             )
+
+
+def _sizeless(space: Any) -> Any:
+    """An action space's record without the bound that only sizes padding: edge-choice heads score
+    each candidate edge with weights that do not depend on `max_candidates` (data_distribution's
+    grows with the team), so a policy runs at any bound."""
+    if isinstance(space, dict) and space.get("type") == "EdgeChoiceActions":
+        return {k: v for k, v in space.items() if k != "max_candidates"}
+    return space
 
 
 def _recorded(meta: dict[str, Any], key: str) -> Any:
