@@ -28,7 +28,8 @@ class GraphNetConfig(BackboneConfig):
       learned edge function, so edge features are not used).
     - `latent`: width of node and edge latents (and of each decoded output).
     - `mlp_layers`: Linear layers in every MLP (encoders, core functions, decoder).
-    - `steps`: K, how often the core (shared weights) is applied; the output sees K hops.
+    - `steps`: K, how often the core (shared weights) is applied; the output sees K hops (K = 0:
+      every node decoded from its own features alone).
     - `aggr`: "mean", "sum" or "max" over a node's incoming edges (GN-MLP; GN-Linear uses mean).
     - `out_dim`: width of the output layer.
     - `edge_features`: encode `edge_attr` into the initial edge latents (GN-MLP); False: they start at 0.
@@ -44,7 +45,7 @@ class GraphNetConfig(BackboneConfig):
     core: str = setting("mlp", "core block: mlp (GN-MLP) or linear (GN-Linear)", choices=CORES)
     latent: int = setting(16, "width of node and edge latents", ge=1)
     mlp_layers: int = setting(3, "Linear layers in every MLP", ge=1, le=64)
-    steps: int = setting(2, "K, applications of the core (hops seen)", ge=1, le=256)
+    steps: int = setting(2, "K, applications of the core (hops seen; 0: each node decoded alone)", ge=0, le=256)
     aggr: str = setting("mean", "aggregation over incoming edges (GN-MLP)", choices=AGGRS)
     out_dim: int = setting(16, "width of the output layer", ge=1)
     activation: str = setting("relu", "activation of the MLPs", choices=ACTIVATION_NAMES)

@@ -1,0 +1,99 @@
+"""Tune and evaluate the communication baselines of docs/results/data_distribution.md.
+
+    .venv/bin/python scripts/data_distribution_baselines.py [OUT.json] [--quick]
+
+For every setting (40 stationary robots; transmit power; team size; random-walk robots; flocking):
+MST and random flooding pick their probability p from the original's grid on held-out episodes
+(seed 1000), then every baseline runs on the test episodes (seed 10000, the seed `swarmgnn eval`
+uses). Round robin and MST run on the two-way protocol, random flooding on push (the original's).
+Writes {setting: {baseline: {p, aoi, aoi_ci, variance, variance_ci, tuning: {p: aoi}}}}.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from swarmgnn.envs.registry import make_task
+from swarmgnn.experts import MSTExpert, RandomFloodingExpert, RoundRobinExpert
+
+P_GRID = (0.04, 0.06, 0.08, 0.1, 0.12, 0.15)  # the original's tune_baselines.py grid
+TUNE_SEED, TEST_SEED = 1000, 10000
+
+SETTINGS: dict[str, dict] = {
+    "stationary_40": {"n_agents": 40},
+    "power_0.2": {"n_agents": 40, "power": 0.2},
+    "power_0.5": {"n_agents": 40, "power": 0.5},
+    "power_0.75": {"n_agents": 40, "power": 0.75},
+    "power_4": {"n_agents": 40, "power": 4.0},
+    "n_20": {"n_agents": 20},
+    "n_80": {"n_agents": 80},
+    "n_160": {"n_agents": 160},
+    "random_walk_40": {"n_agents": 40, "mobility": "random_walk", "max_speed": 3.0},
+    "flocking_40": {"n_agents": 40, "mobility": "flocking", "max_speed": 5.0},
+}
+
+
+def run(setting: dict, expert_name: str, p: float, episodes: int, seed: int) -> tuple[list[float], list[float]]:
+    """(mean AoI, mean velocity variance) of each of `episodes` episodes (run side by side)."""
+    push = expert_name == "random_flooding"
+    steps = 1000 if push else 500
+    env = make_task(
+        "data_distribution", num_envs=episodes, max_steps=steps, seed=seed, protocol="push" if push else "two_way",
+        **setting,
+    )
+    if expert_name == "mst":
+        expert = MSTExpert(env.action_space, p=p, seed=seed)
+    elif expert_name == "random_flooding":
+        expert = RandomFloodingExpert(env.action_space, p=p, seed=seed)
+    else:
+        expert = RoundRobinExpert(env.action_space)
+    env.reset()
+    for _ in range(steps):
+        result = env.step(expert.act(env.state()))
+    return result.info["metric/aoi"].tolist(), result.info["metric/velocity_variance"].tolist()
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    n = len(values)
+    mean = sum(values) / n
+    var = sum((v - mean) ** 2 for v in values) / max(n - 1, 1)
+    return mean, 1.96 * math.sqrt(var / n)
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    quick = "--quick" in sys.argv
+    out = Path(args[0]) if args else Path("docs/results/data_distribution/baselines.json")
+    tune_episodes, test_episodes = (4, 4) if quick else (16, 32)
+    results = json.loads(out.read_text()) if out.is_file() else {}
+    for name, setting in SETTINGS.items():
+        if name in results:
+            continue
+        start = time.time()
+        entry: dict[str, dict] = {}
+        for baseline in ("round_robin", "mst", "random_flooding"):
+            tuning: dict[str, float] = {}
+            best = 0.0
+            if baseline != "round_robin":
+                for p in P_GRID:
+                    tuning[str(p)] = mean_ci(run(setting, baseline, p, tune_episodes, TUNE_SEED)[0])[0]
+                best = min(P_GRID, key=lambda q: tuning[str(q)])
+            aoi, variance = run(setting, baseline, best, test_episodes, TEST_SEED)
+            (m, ci), (vm, vci) = mean_ci(aoi), mean_ci(variance)
+            entry[baseline] = {"p": best, "aoi": m, "aoi_ci": ci, "variance": vm, "variance_ci": vci, "tuning": tuning}
+            print(f"{name} {baseline} p={best}: AoI {m:.2f} +- {ci:.2f}, variance {vm:.3f}", flush=True)
+        results[name] = entry
+        results[name]["seconds"] = round(time.time() - start, 1)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
