@@ -232,7 +232,7 @@ def _race(cap_minutes: float, check_every_s: float = 20.0) -> dict[str, Any]:
     time is not counted.
     """
     from swarmgnn.experiment.config import load_config
-    from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episodes
+    from swarmgnn.experiment.evaluate import expert_policy, run_episodes, trained_policy
 
     def mean_return(policy: Any) -> float:
         env = make_task("go_to_position", num_envs=50, n_agents=N_AGENTS, seed=1)
@@ -274,7 +274,7 @@ def _race(cap_minutes: float, check_every_s: float = 20.0) -> dict[str, Any]:
                 train_step()
             trained_s += time.perf_counter() - chunk_start
             net.eval()
-            value = normalized(mean_return(greedy_policy(net)), zero, one)
+            value = normalized(mean_return(trained_policy(net)), zero, one)
             net.train()
             curve.append([round(trained_s, 1), round(value, 4)])
             best = max(best, value)

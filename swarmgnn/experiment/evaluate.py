@@ -29,15 +29,16 @@ def baselines(config: ExperimentConfig) -> tuple[str, ...]:
     return type(config.task.options).baselines
 
 
-def greedy_policy(net: nn.Module) -> Policy:
-    """Deterministic actions of a trained network: `net.act(graph, deterministic=True)` for a policy
-    that has `act` (an `ActorCritic`: argmax or the bounded mean), else greedy argmax over the
-    Q-values the network gives each robot (DQN)."""
+def trained_policy(net: nn.Module) -> Policy:
+    """The actions of a trained network: `net.act(graph, deterministic=True)` for a policy that has
+    `act` (an `ActorCritic`: argmax or the bounded mean), sampled instead in envs that say
+    `sampled_policy = True` (a communication policy's mode is silence: its behaviour is its
+    probabilities), else greedy argmax over the Q-values the network gives each robot (DQN)."""
 
     if hasattr(net, "act"):
 
         def act(obs: Observation, env: TeamEnv) -> Tensor:
-            return net.act(env.graph_builder(obs), deterministic=True)
+            return net.act(env.graph_builder(obs), deterministic=not getattr(env, "sampled_policy", False))
 
         return act
 
@@ -94,7 +95,15 @@ def run_episodes(env: TeamEnv, policy: Policy, seed: int) -> dict[str, list[floa
 
     Each environment's values are those of its first episode's end; an environment whose episode
     ends early (terminated) goes on stepping its next episode, unrecorded, until all have ended.
+    Policies that sample draw from torch's generator seeded by `seed`, inside a fork of its state:
+    the same episodes every time, and the caller's random stream untouched.
     """
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return _run_episodes(env, policy, seed)
+
+
+def _run_episodes(env: TeamEnv, policy: Policy, seed: int) -> dict[str, list[float]]:
     obs = env.reset(seed=seed)
     ended = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
     values: dict[str, Tensor] = {}
@@ -148,7 +157,7 @@ def evaluate(
                 if run_dir is None:
                     raise RunError("--policy trained needs a run folder")
                 net = net or load_trained_net(config, run_dir, env, checkpoint)
-                policy = greedy_policy(net)
+                policy = trained_policy(net)
             else:
                 policy = expert_policy(name, seed)
             started = time.perf_counter()

@@ -58,7 +58,7 @@ from swarmgnn.core.env import Observation, StepResult, TeamEnv  # noqa: E402
 from swarmgnn.core.errors import ConfigError  # noqa: E402
 from swarmgnn.experiment.build import build_task  # noqa: E402
 from swarmgnn.experiment.config import ExperimentConfig  # noqa: E402
-from swarmgnn.experiment.evaluate import TRAINED, Policy, expert_policy, greedy_policy, load_trained_net  # noqa: E402
+from swarmgnn.experiment.evaluate import TRAINED, Policy, expert_policy, load_trained_net, trained_policy  # noqa: E402
 from swarmgnn.experiment.layout import check_output, write_output  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
@@ -459,7 +459,7 @@ def episode_video(
     torch.set_num_threads(config.threads)
     env = build_task(config.task, seed=seed, n_agents=n_agents, num_envs=1)
     if policy_name == TRAINED:
-        policy = greedy_policy(load_trained_net(config, run_dir, env, checkpoint))
+        policy = trained_policy(load_trained_net(config, run_dir, env, checkpoint))
     else:
         policy = expert_policy(policy_name, seed, field="--policy")
     scenes = episode_scenes(env, policy, seed, max_frames)

@@ -27,7 +27,7 @@ from swarmgnn.core.seeding import rng_state, seed_everything, set_rng_state
 from swarmgnn.experiment.build import build_learner, build_policy_net, build_task, model_meta, resolve_device
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint, save_checkpoint, versions
 from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
-from swarmgnn.experiment.evaluate import greedy_policy, policy_weights, run_episodes
+from swarmgnn.experiment.evaluate import policy_weights, run_episodes, trained_policy
 from swarmgnn.experiment.files import write_atomic
 from swarmgnn.experiment.layout import CHECKPOINT, RunLayout
 from swarmgnn.experiment.metrics import MetricsLogger
@@ -96,7 +96,7 @@ def validate_policy(net: nn.Module, env: TeamEnv, seed: int) -> Validation:
     """One greedy episode of `net` in each of `env`'s B environments: the mean team return and the
     mean of every task metric."""
     net.eval()
-    values = run_episodes(env, greedy_policy(net), seed=seed)
+    values = run_episodes(env, trained_policy(net), seed=seed)
     net.train()
     metrics = {key.removeprefix("metric/"): _mean(v) for key, v in values.items() if key.startswith("metric/")}
     return Validation(episode_return=_mean(values["episode_return"]), metrics=metrics)

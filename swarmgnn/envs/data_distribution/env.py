@@ -69,6 +69,9 @@ class DataDistributionEnv:
             max_speed: m/s. connect_range: m.
     """
 
+    # Trained policies are evaluated by sampling: the mode of a communication policy is silence.
+    sampled_policy = True
+
     def __init__(
         self,
         num_envs: int,
