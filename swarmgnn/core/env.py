@@ -41,7 +41,9 @@ class StepResult:
             learners bootstrap from it where `truncated`.
         info: `team_reward [B]`; at episode ends (`terminated | truncated`):
             `episode_return [B]` (sum over steps of the team reward) and one `[B]`
-            tensor per task metric, prefixed `metric/`.
+            tensor per task metric, prefixed `metric/`. A task may add per-step
+            diagnostics under other keys (data_distribution: `aoi [B]`); evaluations read
+            only `episode_return` and the metrics.
     """
 
     obs: Observation

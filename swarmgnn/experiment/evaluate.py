@@ -113,7 +113,7 @@ def _run_episodes(env: TeamEnv, policy: Policy, seed: int) -> dict[str, list[flo
         first = result.done & ~ended
         if bool(first.any()):
             for key, value in result.info.items():
-                if key != "team_reward":
+                if key == "episode_return" or key.startswith("metric/"):
                     kept = values.get(key, torch.zeros_like(value, dtype=torch.float32))
                     values[key] = torch.where(first, value.float(), kept)
             ended |= first

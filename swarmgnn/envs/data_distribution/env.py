@@ -30,6 +30,7 @@ from swarmgnn.envs.data_distribution.slots import target_of_slot
 MOBILITY = ("stationary", "random_walk", "flocking")
 PROTOCOLS = ("two_way", "push")
 REWARDS = ("aoi", "variance")
+FLOCKING_SOURCES = ("buffer", "neighbours")
 METRICS = ("aoi", "velocity_variance", "delivery_rate", "transmissions")
 HALF_STEP = 0.5  # time units of one transmission phase (the original's TIMESTEP)
 MOTION_DT = 0.1  # seconds of motion per step (the original's ts_length)
@@ -66,7 +67,9 @@ class DataDistributionEnv:
             `radio.full_power_range`). power_levels: fractions to choose among per step (None: only
             `power`). mobility: stationary, random_walk (Gaussian accelerations, bounce at the walls)
             or flocking (each robot aligns with the velocities in its buffer, no walls).
-            max_speed: m/s. connect_range: m.
+            flocking_source: "buffer" (the velocities the robot's buffer holds) or "neighbours" (the
+            true velocities of the robots within `connect_range`: the reference of perfect
+            communication). max_speed: m/s. connect_range: m.
     """
 
     # Trained policies are evaluated by sampling: the mode of a communication policy is silence.
@@ -89,6 +92,7 @@ class DataDistributionEnv:
         max_speed: float = 3.0,
         connect_range: float = 250.0,
         reward: str = "aoi",
+        flocking_source: str = "buffer",
     ) -> None:
         if n_agents < 2:
             raise ValueError("data distribution needs at least 2 robots")
@@ -100,7 +104,7 @@ class DataDistributionEnv:
         self._level_mw = torch.tensor([self.radio.power_mw(f) for f in levels], dtype=torch.float64, device=self.device)
         self.protocol, self.eavesdropping, self.half_duplex = protocol, eavesdropping, half_duplex
         self.mobility, self.max_speed, self.connect_range = mobility, float(max_speed), float(connect_range)
-        self.reward_kind = reward
+        self.reward_kind, self.flocking_source = reward, flocking_source
         self.half_side = 0.5 * AREA_PER_40 * math.sqrt(n_agents / 40.0)
         self.dt = 2 * HALF_STEP if protocol == "two_way" else HALF_STEP
         self.duration = max_steps * self.dt
@@ -212,7 +216,10 @@ class DataDistributionEnv:
         """One motion step of 0.1 s (the original's `move_agents`): position from the old velocity,
         then the velocity from the acceleration, clipped to `max_speed`."""
         new_pos = self.pos + self.vel * MOTION_DT
-        if self.mobility == "flocking":
+        if self.mobility == "flocking" and self.flocking_source == "neighbours":
+            near = (torch.cdist(self.pos, self.pos) <= self.connect_range).float()  # [B, i, j], i itself too
+            accel = torch.bmm(near, self.vel) / near.sum(2, keepdim=True) - self.vel
+        elif self.mobility == "flocking":
             # Align with the velocities in the own buffer; zero components count as unknown.
             known = self.buffer[..., VX : VX + 2]  # [B, i, e, 2]
             seen = known != 0

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 from swarmgnn.core.components import TaskConfig
 from swarmgnn.core.config import setting
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.envs.data_distribution.env import MOBILITY, PROTOCOLS, REWARDS, DataDistributionEnv
+from swarmgnn.envs.data_distribution.env import FLOCKING_SOURCES, MOBILITY, PROTOCOLS, REWARDS, DataDistributionEnv
 from swarmgnn.envs.data_distribution.radio import Radio
 
 
@@ -21,7 +21,8 @@ class DataDistributionTask(TaskConfig):
       variants are ranges of 200, 250, 500, 750 and 1000 m, i.e. power fractions 0.64, 1, 4, 9, 16.
     - `power_levels`: fractions a robot chooses among at every step (null: `power` only).
     - `protocol`: two_way (request and answer, one time unit a step) or push (one-way, half a unit).
-    - `mobility`: stationary, random_walk or flocking (alignment with the buffered velocities).
+    - `mobility`: stationary, random_walk or flocking (alignment with the buffered velocities, or
+      with the true velocities of the neighbours within `connect_range`: `flocking_source`).
     - `reward`: aoi (age of information) or variance (velocity variance, flocking).
     """
 
@@ -40,6 +41,9 @@ class DataDistributionTask(TaskConfig):
     mobility: str = setting("stationary", "stationary, random_walk or flocking", choices=MOBILITY)
     max_speed: float = setting(3.0, "m/s, the velocity bound of mobile and flocking robots", ge=0, le=1_000)
     connect_range: float = setting(250.0, "m, starts are redrawn until this disc graph is connected", gt=0)
+    flocking_source: str = setting(
+        "buffer", "flocking aligns with the buffered velocities, or the true neighbours'", choices=FLOCKING_SOURCES
+    )
     reward: str = setting("aoi", "aoi (age of information) or variance (velocity variance)", choices=REWARDS)
     min_sinr_db: float = setting(1.0, "dB a reception needs (> 0: one sender per receiver)", gt=0, le=60)
     noise_dbm: float = setting(-50.0, "dBm of the receiver noise", ge=-200, le=100)
@@ -90,4 +94,5 @@ class DataDistributionTask(TaskConfig):
             max_speed=self.max_speed,
             connect_range=self.connect_range,
             reward=self.reward,
+            flocking_source=self.flocking_source,
         )
