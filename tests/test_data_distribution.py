@@ -571,3 +571,30 @@ def test_max_speed_is_respected(mobility):
         if mobility == "random_walk":
             assert bool((env.pos.abs() <= env.half_side).all())
     assert float(moved) > 0
+
+
+def test_flocking_on_true_neighbours_averages_the_velocities_within_range() -> None:
+    """flocking_source=neighbours: each robot's acceleration is the mean of (v_j - v_i) over the robots
+    within connect_range (itself included), whatever its buffer holds; out of range it keeps its velocity."""
+    env = DataDistributionEnv(1, 3, mobility="flocking", max_speed=5.0, flocking_source="neighbours")
+    env.reset(seed=0)
+    env.pos = torch.tensor([[[0.0, 0.0], [100.0, 0.0], [900.0, 0.0]]])
+    env.vel = torch.tensor([[[1.0, 0.0], [-1.0, 2.0], [0.5, 0.5]]])
+    before = env.vel.clone()
+    start_pos = env.pos.clone()
+    env.step(torch.zeros(1, 3, dtype=torch.long))  # everyone silent: the buffers know nothing new
+    pair_mean = (before[0, 0] + before[0, 1]) / 2
+    expected = torch.stack(
+        [
+            before[0, 0] + 0.1 * (pair_mean - before[0, 0]),
+            before[0, 1] + 0.1 * (pair_mean - before[0, 1]),
+            before[0, 2],
+        ]
+    )
+    assert torch.allclose(env.vel[0], expected, atol=1e-6)
+    buffered = DataDistributionEnv(1, 3, mobility="flocking", max_speed=5.0)
+    buffered.reset(seed=0)
+    buffered.pos, buffered.vel = start_pos, before.clone()
+    buffered.buffer[:, [0, 1, 2], [0, 1, 2], 4:6] = before
+    buffered.step(torch.zeros(1, 3, dtype=torch.long))
+    assert torch.allclose(buffered.vel, before)  # a buffer that knows only itself gives no acceleration
