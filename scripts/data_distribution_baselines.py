@@ -31,6 +31,10 @@ SETTINGS: dict[str, dict] = {
     "power_0.5": {"n_agents": 40, "power": 0.5},
     "power_0.75": {"n_agents": 40, "power": 0.75},
     "power_4": {"n_agents": 40, "power": 4.0},
+    # The original's variants are ranges: 200, 500, 750, 1000 m = power 0.64, 4, 9, 16 (250 m is 1).
+    "power_0.64": {"n_agents": 40, "power": 0.64},
+    "power_9": {"n_agents": 40, "power": 9.0},
+    "power_16": {"n_agents": 40, "power": 16.0},
     "n_20": {"n_agents": 20},
     "n_80": {"n_agents": 80},
     "n_160": {"n_agents": 160},
