@@ -17,7 +17,7 @@ import torch
 
 from swarmgnn.experiment.build import build_task
 from swarmgnn.experiment.config import load_config
-from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, load_trained_net, run_episodes
+from swarmgnn.experiment.evaluate import expert_policy, trained_policy, load_trained_net, run_episodes
 
 KS = (3, 5, 9, 13, 19)
 
@@ -49,7 +49,7 @@ def main() -> None:
             config = load_config(run / "config.yaml")
 
             def trained(env, run=run, config=config):
-                return greedy_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
+                return trained_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
 
             s, r = seconds_per_episode(config, trained, episodes)
             row[f"gn_{core}"] = {"seconds": s, "return": r}

@@ -40,6 +40,13 @@ SETTINGS: dict[str, dict] = {
     "n_160": {"n_agents": 160},
     "random_walk_40": {"n_agents": 40, "mobility": "random_walk", "max_speed": 3.0},
     "flocking_40": {"n_agents": 40, "mobility": "flocking", "max_speed": 5.0},
+    # Perfect communication for the flock: each robot aligns with its true neighbours' velocities.
+    "flocking_40_true_neighbours": {
+        "n_agents": 40,
+        "mobility": "flocking",
+        "max_speed": 5.0,
+        "flocking_source": "neighbours",
+    },
 }
 
 
@@ -48,7 +55,11 @@ def run(setting: dict, expert_name: str, p: float, episodes: int, seed: int) -> 
     push = expert_name == "random_flooding"
     steps = 1000 if push else 500
     env = make_task(
-        "data_distribution", num_envs=episodes, max_steps=steps, seed=seed, protocol="push" if push else "two_way",
+        "data_distribution",
+        num_envs=episodes,
+        max_steps=steps,
+        seed=seed,
+        protocol="push" if push else "two_way",
         **setting,
     )
     if expert_name == "mst":

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from swarmgnn.experiment.build import build_task  # noqa: E402
-from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, load_trained_net  # noqa: E402
+from swarmgnn.experiment.evaluate import expert_policy, trained_policy, load_trained_net  # noqa: E402
 from swarmgnn.experiment.train import load_run_config  # noqa: E402
 
 EXPERTS = ("flocking_central", "flocking_local")
@@ -327,7 +327,7 @@ def gif(run: Path, out: Path, steps: int, every: int, seed: int) -> None:
     for policy_name in ("trained", "flocking_local"):
         env = build_task(config.task, seed=seed, num_envs=1, max_steps=steps + 1)
         if policy_name == "trained":
-            policy = greedy_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
+            policy = trained_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
         else:
             policy = expert_policy(policy_name, seed)
         obs = env.reset(seed=seed)
