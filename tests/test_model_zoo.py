@@ -180,6 +180,20 @@ def test_graphnet_shares_core_weights_over_steps_and_gives_edge_latents():
     assert linear.edge_encoder is None and isinstance(linear.node_update, torch.nn.Linear)
 
 
+def test_graphnet_with_zero_steps_decodes_every_node_alone():
+    """K = 0: a node's output depends on its own features only (no message crosses an edge)."""
+    x, pos, radius = _team(2, 20, seed=7)
+    graph = radius_graph(x, pos, radius)
+    torch.manual_seed(0)
+    net = build_backbone("graphnet", F, D, {"steps": 0, "latent": 8, "out_dim": 6})
+    assert net.output[0].in_features == 8
+    out = net(graph)
+    changed = graph.x.clone()
+    changed[1:] += 1.0  # every node but node 0
+    graph.x = changed
+    assert torch.equal(net(graph)[0], out[0]) and not torch.allclose(net(graph)[1:], out[1:])
+
+
 def test_bad_options_name_the_field_and_the_allowed_values():
     cases = [
         ({"conv": "sage"}, "model.options.conv: unknown 'sage'; allowed: gcn, graphconv, gat, gatv2, transformer"),
@@ -188,7 +202,7 @@ def test_bad_options_name_the_field_and_the_allowed_values():
         ({"aggr": "median"}, "model.options.aggr"),
         ({"backbone": "resnet"}, "model.options.backbone: unknown backbone 'resnet'; allowed: .*gnn, graphnet, mlp"),
         ({"backbone": "graphnet", "core": "gru"}, "model.options.core: unknown 'gru'; allowed: mlp, linear"),
-        ({"backbone": "graphnet", "steps": 0}, "model.options.steps"),
+        ({"backbone": "graphnet", "steps": -1}, "model.options.steps"),
         ({"backbone": "mlp", "conv": "gat"}, "model.options.conv: unknown key"),
         ({"preset": "huge"}, "model.options.preset"),
     ]
