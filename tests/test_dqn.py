@@ -6,7 +6,7 @@ import torch
 from swarmgnn.algos import DQN, DQNConfig
 from swarmgnn.algos.schedules import EpsilonSchedule
 from swarmgnn.envs import make_task
-from swarmgnn.experiment.evaluate import expert_policy, greedy_policy, run_episodes
+from swarmgnn.experiment.evaluate import expert_policy, run_episodes, trained_policy
 from swarmgnn.models import build_model
 
 FAST = dict(
@@ -37,7 +37,7 @@ def _dqn(seed, n_agents=2, num_envs=32, **options):
 def _greedy(net, n_agents=2):
     """Mean greedy return and final goal distance on 64 fixed episodes."""
     env = make_task("go_to_position", num_envs=64, n_agents=n_agents, seed=123, shared_reward=False)
-    values = run_episodes(env, greedy_policy(net), seed=123)
+    values = run_episodes(env, trained_policy(net), seed=123)
     return sum(values["episode_return"]) / 64, sum(values["metric/final_goal_distance"]) / 64
 
 

@@ -280,11 +280,13 @@ class MultiCategoricalHead(ActionHead):
         return MultiCategorical(list(self.out(self.trunk(h)).split(self.nvec, dim=-1)))
 
 
-def candidate_table(graph: GraphBatch, max_candidates: int) -> Tensor:
+def candidate_table(graph: GraphBatch, max_candidates: int, grow: bool = False) -> Tensor:
     """`[B, N, K]` edge ids of each robot's candidate edges in edge order, -1 where padded.
 
-    A candidate is an edge with `graph.candidate` set whose target is a robot node. Raises
-    ValueError when a robot has more than `max_candidates` (nothing is dropped silently).
+    A candidate is an edge with `graph.candidate` set whose target is a robot node. K is
+    `max_candidates`; with `grow`, the largest count in the graph where that is more (a policy
+    run on a larger team than it was built for), else a robot with more than `max_candidates`
+    raises ValueError (nothing is dropped silently).
     """
     if graph.candidate is None:
         raise ValueError("edge-choice actions need GraphBatch.candidate (an [E] bool flag of candidate edges)")
@@ -299,7 +301,10 @@ def candidate_table(graph: GraphBatch, max_candidates: int) -> Tensor:
     slot, order = torch.sort(slot, stable=True)
     edge_ids = edge_ids[order]
     counts = torch.bincount(slot, minlength=b * n)
-    if counts.numel() and int(counts.max()) > max_candidates:
+    most = int(counts.max()) if counts.numel() else 0
+    if grow:
+        max_candidates = max(max_candidates, most)
+    elif most > max_candidates:
         raise ValueError(f"a robot has {int(counts.max())} candidate edges, more than max_candidates={max_candidates}")
     first = torch.cumsum(counts, 0) - counts
     rank = torch.arange(slot.numel(), device=device) - first[slot]
@@ -312,7 +317,8 @@ class EdgeChoiceHead(ActionHead):
     """`EdgeChoiceActions(K)`: a score per candidate edge, softmax over each robot's candidates.
 
     Score of edge (s -> t): `MLP([node_h[s], node_h[t], edge_attr])`; logits `[B, N, K]` hold the
-    scores in candidate order and -inf in the padding. A robot without candidates gets one
+    scores in candidate order and -inf in the padding. K is the action space's `max_candidates`,
+    or more where the graph's robots have more (the same weights on a larger team). A robot without candidates gets one
     dummy choice (logit 0 in slot 0): its action is 0, with log-prob 0 and entropy 0.
     """
 
@@ -328,7 +334,8 @@ class EdgeChoiceHead(ActionHead):
     def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
         if graph is None or node_h is None:
             raise ValueError("EdgeChoiceHead needs the graph and the node embeddings")
-        table = candidate_table(graph, self.max_candidates)
+        table = candidate_table(graph, self.max_candidates, grow=True)
+        width = table.shape[-1]
         valid = table >= 0
         ids = table.clamp_min(0)
         src, dst = graph.edge_index[0, ids], graph.edge_index[1, ids]
@@ -337,7 +344,7 @@ class EdgeChoiceHead(ActionHead):
             parts.append(graph.edge_attr[ids])
         scores = self.out(self.trunk(torch.cat(parts, dim=-1))).squeeze(-1)
         empty = ~valid.any(dim=-1, keepdim=True)
-        valid = valid | (empty & (torch.arange(self.max_candidates, device=ids.device) == 0))
+        valid = valid | (empty & (torch.arange(width, device=ids.device) == 0))
         scores = torch.where(empty, torch.zeros_like(scores), scores)
         return FewCategorical(scores.masked_fill(~valid, float("-inf")))
 
