@@ -55,7 +55,7 @@ def merge(buf: Tensor, sender: Tensor) -> Tensor:
 
 def age_of_information(buf: Tensor, time: Tensor) -> Tensor:
     """`[B]` AoI: the mean over robots i and entries j of `time - timestamp_ij` (`time` `[B]`)."""
-    return (time.to(buf.dtype)[:, None, None] - buf[..., TIMESTAMP]).mean(dim=(1, 2))
+    return time.to(buf.dtype) - buf[..., TIMESTAMP].mean(dim=(1, 2))
 
 
 def tree_depth(buf: Tensor) -> Tensor:

@@ -63,13 +63,16 @@ class Radio:
 def reaches(gain: Tensor, power_mw: Tensor, noise_mw: float, threshold: float) -> Tensor:
     """`[B, N, N]` bool: robot i's signal passes the SINR test at robot j (`[b, i, j]`).
 
+    `s_ij >= gamma (N0 + T_j - s_ij)` with `T_j` all the power j hears is tested as
+    `s_ij >= gamma / (1 + gamma) (N0 + T_j)`: the same inequality, one comparison against a
+    per-receiver bound instead of a subtraction per pair.
+
     Args:
         gain: `[B, N, N]` channel gains, diagonal 0. power_mw: `[B, N]` transmit power, 0 for silent robots.
     """
     signal = gain * power_mw.double().unsqueeze(-1)  # [B, i, j]: i's power received at j
-    total = signal.sum(dim=1, keepdim=True)  # everything j hears
-    interference = noise_mw + (total - signal).clamp_min(0.0)
-    return (signal >= threshold * interference) & (signal > 0)
+    bound = (threshold / (1.0 + threshold)) * (noise_mw + signal.sum(dim=1, keepdim=True))  # [B, 1, j]
+    return signal >= bound
 
 
 @dataclass
@@ -93,29 +96,29 @@ def transmit(
 ) -> Phase:
     """One phase: robots with `target[i] >= 0` send to it at `power_mw[i]`; who receives what.
 
-    Robots that are not addressed and are silent in this phase receive what passes the SINR test at
-    them (eavesdropping). With `half_duplex`, a transmitting robot receives nothing. With
-    `min_sinr_db > 0` at most one signal passes the test at a robot (two cannot each exceed the
-    other), so every robot has at most one sender.
+    A robot receives the signal that passes the SINR test at it when it is that signal's addressee,
+    or when it is silent in this phase (eavesdropping). With `half_duplex`, a transmitting robot
+    receives nothing. With `min_sinr_db > 0` at most one signal passes the test at a robot (two
+    cannot each exceed the other), so the phase needs only, per robot, whether a signal passes
+    and whose.
 
     Args:
         gain: `[B, N, N]`. power_mw: `[B, N]` (ignored where silent). target: `[B, N]` long, -1 silent.
     """
-    b, n = target.shape
+    if radio.min_sinr_db <= 0:
+        raise ValueError(f"min_sinr_db must be > 0 (one sender per receiver), got {radio.min_sinr_db}")
     sending = target >= 0
     power = torch.where(sending, power_mw.double(), torch.zeros((), dtype=torch.float64, device=gain.device))
     ok = reaches(gain, power, radio.noise_mw, radio.threshold)  # [B, i, j]
-    addressed = torch.zeros(b, n, n + 1, dtype=torch.bool, device=gain.device)
-    addressed.scatter_(2, torch.where(sending, target, n).unsqueeze(-1), True)
-    addressed = addressed[..., :n]
-    direct = ok & addressed
-    if half_duplex:
-        direct &= ~sending.unsqueeze(1)
-    received = direct
+    heard = ok.any(dim=1)  # [B, j]
+    loudest = ok.to(torch.uint8).argmax(dim=1)  # [B, j]: the one sender that passes at j
+    own = torch.arange(target.shape[1], device=target.device)
+    addressed = heard & (target.gather(1, loudest) == own)
+    silent = ~sending
+    got = addressed & silent if half_duplex else addressed
     if eavesdropping:
-        received = direct | (ok & ~addressed & ~sending.unsqueeze(1))
-    got = received.any(dim=1)  # [B, j]
-    sender = torch.where(got, received.to(torch.uint8).argmax(dim=1), -1)
-    got_direct = direct.any(dim=1)
-    delivered = direct.any(dim=2)  # [B, i]
-    return Phase(sender=sender, direct=got_direct, delivered=delivered)
+        got = got | (heard & silent)
+    sender = torch.where(got, loudest, -1)
+    direct = got & addressed
+    delivered = sending & torch.where(direct, sender, -1).gather(1, target.clamp_min(0)).eq(own)
+    return Phase(sender=sender, direct=direct, delivered=delivered)
