@@ -33,6 +33,8 @@ SETTINGS: dict[str, dict] = {
     "power_4": {"n_agents": 40, "power": 4.0},
     # The original's variants are ranges: 200, 500, 750, 1000 m = power 0.64, 4, 9, 16 (250 m is 1).
     "power_0.64": {"n_agents": 40, "power": 0.64},
+    # The original redraws starts until its power level's range (200 m here) connects the team.
+    "power_0.64_connect_200": {"n_agents": 40, "power": 0.64, "connect_range": 200.0},
     "power_9": {"n_agents": 40, "power": 9.0},
     "power_16": {"n_agents": 40, "power": 16.0},
     "n_20": {"n_agents": 20},
