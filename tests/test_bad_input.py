@@ -57,6 +57,7 @@ NO_CUDA = None if not torch.cuda.is_available() else "a CUDA device is here"
 T = "train -c tiny.yaml --no-progress"
 REC = "record-expert -o ds.pt --expert goal_seeking --task go_to_position"
 COV = "record-expert -o cov.pt --expert coverage_greedy --task coverage task.num_envs=1 task.max_steps=2"
+DD = "record-expert -o dd.pt --expert mst --task data_distribution task.num_envs=1 task.max_steps=2"
 
 CASES = [
     # train: the run folder
@@ -260,6 +261,13 @@ CASES = [
     _case("map_empty", f"{COV} task.options.map=empty_map.npy", "task.options.map", "empty"),
     _case("map_all_occupied", f"{COV} task.options.map=full_map.npy", "task.options.map", "all cells occupied"),
     _case("map_wrong_dtype", f"{COV} task.options.map=text_map.npy", "task.options.map", "dtype"),
+    # data distribution
+    _case("dd_buffers_too_large", f"{DD} task.n_agents=20000", "task.n_agents", "buffer entries"),
+    _case("dd_one_robot", f"{DD} task.n_agents=1", "task.n_agents", "at least 2"),
+    _case("dd_variance_stationary", f"{DD} task.options.reward=variance", "task.options.reward", "moving robots"),
+    _case("dd_protocol_unknown", f"{DD} task.options.protocol=udp", "task.options.protocol", "two_way, push"),
+    _case("dd_power_zero", f"{DD} task.options.power=0", "task.options.power", "(0, 10,000]"),
+    _case("dd_sinr_not_positive", f"{DD} task.options.min_sinr_db=0", "task.options.min_sinr_db", "(0, 60]"),
 ]
 
 

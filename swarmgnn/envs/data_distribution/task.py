@@ -11,6 +11,9 @@ from swarmgnn.core.errors import ConfigError
 from swarmgnn.envs.data_distribution.env import FLOCKING_SOURCES, MOBILITY, PROTOCOLS, REWARDS, DataDistributionEnv
 from swarmgnn.envs.data_distribution.radio import Radio
 
+# Every robot holds an entry per teammate: B x N^2 entries of 7 float32 (5.6 GB at this bound).
+MAX_BUFFER_ENTRIES = 200_000_000
+
 
 @dataclass
 class DataDistributionTask(TaskConfig):
@@ -63,6 +66,13 @@ class DataDistributionTask(TaskConfig):
                 )
         if spec.n_agents < 2:
             raise ConfigError(f"{path}.n_agents", f"needs at least 2 robots, got {spec.n_agents}")
+        entries = spec.num_envs * spec.n_agents**2
+        if entries > MAX_BUFFER_ENTRIES:
+            raise ConfigError(
+                f"{path}.n_agents",
+                f"num_envs x n_agents^2 = {entries:,} buffer entries (7 numbers each); "
+                f"allowed: at most {MAX_BUFFER_ENTRIES:,}",
+            )
         if self.reward == "variance" and self.mobility == "stationary":
             raise ConfigError(
                 f"{path}.options.reward", "variance needs moving robots; set mobility: flocking or random_walk"
