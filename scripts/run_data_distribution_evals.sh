@@ -13,4 +13,4 @@ $E --episodes 4 --agents 160 --name n160
 $E --episodes 16 --name random_walk --set task.options.mobility=random_walk
 $E --episodes 16 --name power_4 --set task.options.power=4.0
 $E --episodes 16 --name power_0.64 --set task.options.power=0.64
-$E --episodes 16 --name flocking --set task.options.mobility=flocking task.options.max_speed=5.0
+$E --episodes 16 --name flocking --set task.options.mobility=flocking --set task.options.max_speed=5.0
