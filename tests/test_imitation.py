@@ -364,3 +364,41 @@ def test_bc_policy_starts_a_ppo_run(tmp_path) -> None:
     ppo_config.train.init_from = str(tmp_path / "missing")
     with pytest.raises(RunError, match="train.init_from"):
         train(ppo_config, tmp_path / "ppo2", show_progress=False)
+
+
+def test_a_policy_with_a_shared_critic_starts_a_run_with_its_own_critic(tmp_path) -> None:
+    """init_from loads every actor weight and leaves a critic backbone the source lacks at its
+    initialization; a source whose actor differs is refused."""
+    from swarmgnn.core.errors import RunError
+    from swarmgnn.experiment.build import build_policy_net, build_task
+    from swarmgnn.experiment.checkpoint import load_checkpoint
+    from swarmgnn.experiment.evaluate import policy_weights
+    from swarmgnn.experiment.train import init_policy_from, train
+
+    task = {"name": "go_to_position", "n_agents": 3, "num_envs": 4, "max_steps": 5}
+    shared = {**MLP_POLICY, "critic": "shared"}
+    bc = {"learner": {"name": "bc", "options": {"expert": "goal_seeking", "record_transitions": 40}}}
+    model = {"name": "actor_critic", "options": shared}
+    train(
+        config_from_dict({"task": task, "model": model, **bc, "train": {"total_transitions": 8}}),
+        tmp_path / "bc",
+        show_progress=False,
+    )
+    ppo = {"learner": {"name": "ppo", "options": {"rollout_steps": 2, "minibatch_size": 8, "epochs": 1}}}
+    own_model = {"name": "actor_critic", "options": {**MLP_POLICY, "critic": None}}
+    own = config_from_dict({"task": task, "model": own_model, **ppo})
+    env = build_task(own.task, seed=0)
+    net = build_policy_net(own, env)
+    fresh = {k: v.clone() for k, v in net.state_dict().items() if k.startswith("critic_backbone.")}
+    assert fresh
+    init_policy_from(net, tmp_path / "bc")
+    path = tmp_path / "bc" / "checkpoints" / "last.pt"
+    cloned = policy_weights(load_checkpoint(path)["payload"]["learner"], path)
+    for name, value in net.state_dict().items():
+        expected = fresh[name] if name.startswith("critic_backbone.") else cloned[name]
+        assert torch.equal(value, expected), name
+    wider = {**MLP_POLICY, "critic": None, "actor": {**MLP_POLICY["actor"], "hidden": [24]}}
+    other_config = config_from_dict({"task": task, "model": {"name": "actor_critic", "options": wider}, **ppo})
+    other = build_policy_net(other_config, env)
+    with pytest.raises(RunError, match="holds another network"):
+        init_policy_from(other, tmp_path / "bc")

@@ -54,16 +54,25 @@ def load_run_config(run_dir: Path) -> ExperimentConfig:
     return config_from_dict(raw)
 
 
+FRESH_CRITIC = "critic_backbone."  # weights `init_from` may leave at their initialization
+
+
 def init_policy_from(net: nn.Module, source: Path) -> None:
     """Load the acting network's weights from a run folder (its checkpoints/last.pt) or a checkpoint
-    file into `net`, so a policy from one learner (BC, DAgger) starts another (PPO); shapes must match."""
+    file into `net`, so a policy from one learner (BC, DAgger) starts another (PPO); shapes must match.
+    A critic backbone that the source lacks (a PPO model with its own critic started from a policy
+    whose critic read the actor's embeddings) starts fresh; every other weight must be there."""
     path = source / CHECKPOINT if source.is_dir() else source
     if not path.is_file():
         raise RunError(f"train.init_from: no checkpoint {str(path)!r}")
     try:
-        net.load_state_dict(policy_weights(load_checkpoint(path)["payload"]["learner"], path))
+        result = net.load_state_dict(policy_weights(load_checkpoint(path)["payload"]["learner"], path), strict=False)
     except RuntimeError as err:
         raise RunError(f"train.init_from: {str(path)!r} holds another network ({str(err).splitlines()[0]})") from None
+    missing = [key for key in result.missing_keys if not key.startswith(FRESH_CRITIC)]
+    if missing or result.unexpected_keys:
+        keys = ", ".join((missing + list(result.unexpected_keys))[:3])
+        raise RunError(f"train.init_from: {str(path)!r} holds another network (weights that differ: {keys})")
 
 
 def metrics_columns(metric_names: tuple[str, ...], log_keys: tuple[str, ...]) -> list[str]:
