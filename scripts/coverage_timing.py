@@ -17,7 +17,7 @@ import torch
 
 from swarmgnn.experiment.build import build_task
 from swarmgnn.experiment.config import load_config
-from swarmgnn.experiment.evaluate import expert_policy, trained_policy, load_trained_net, run_episodes
+from swarmgnn.experiment.evaluate import expert_policy, load_trained_net, run_episodes, trained_policy
 
 KS = (3, 5, 9, 13, 19)
 

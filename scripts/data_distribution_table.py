@@ -49,6 +49,17 @@ def cell(entry: dict | None) -> str:
     return text + (f" (p {entry['p']})" if entry.get("p") else "")
 
 
+def learned_by_size(run: Path) -> dict[int, float]:
+    """Mean AoI of a run's policy by team size, from its evaluations n40, sizes and n160."""
+    out: dict[int, float] = {}
+    for name in ("sizes", "n40", "n160"):
+        path = run / "eval" / f"{name}.json"
+        if path.is_file():
+            for n, policies in json.loads(path.read_text())["sizes"].items():
+                out[int(n)] = policies["trained"]["metric/aoi"]["mean"]
+    return dict(sorted(out.items()))
+
+
 def main() -> None:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("docs/results")
     data = json.loads((out / "data_distribution" / "baselines.json").read_text())
@@ -61,6 +72,8 @@ def main() -> None:
     print("|---|" + "---|" * len(BASELINES))
     for fraction, original in ORIGINAL_POWER.items():
         name = next((n for n, f in POWERS if f == fraction), None)
+        if fraction == 0.64 and "power_0.64_connect_200" in data:
+            name = "power_0.64_connect_200"  # starts connected at 200 m, as the original draws them
         if name not in data:
             continue
         ours = data[name]
@@ -78,6 +91,11 @@ def main() -> None:
         ax.set_ylabel("mean AoI (time units)")
         ax.grid(alpha=0.3)
     axes[0].plot(list(ORIGINAL_POWER), [v[1] for v in ORIGINAL_POWER.values()], "k--", label="MST, original")
+    for k, style in ((0, "s:"), (1, "^:"), (3, "D:")):
+        sizes = learned_by_size(Path("runs/dd") / f"dagger_K{k}_s0")
+        if sizes:
+            axes[1].plot(list(sizes), list(sizes.values()), style, label=f"GN-MLP DAgger, K = {k}")
+    axes[1].legend()
     axes[0].legend()
     fig.tight_layout()
     fig.savefig(out / "data_distribution_baselines.png", dpi=110)

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from swarmgnn.experiment.build import build_task  # noqa: E402
-from swarmgnn.experiment.evaluate import expert_policy, trained_policy, load_trained_net  # noqa: E402
+from swarmgnn.experiment.evaluate import expert_policy, load_trained_net, trained_policy  # noqa: E402
 from swarmgnn.experiment.train import load_run_config  # noqa: E402
 
 EXPERTS = ("flocking_central", "flocking_local")
