@@ -267,3 +267,12 @@ def test_a_broken_eval_file_or_checkpoint_is_one_line(runs, tmp_path):
     (run / "eval" / "broken.json").write_text('{"sizes": {"2": {"trained": {}}}}')
     one_line_error(invoke("report", run), "broken.json", "not a swarmgnn eval summary")
     assert not (run / REPORT).exists()
+
+
+def test_normalized_return_names_the_tasks_normalizing_expert() -> None:
+    from swarmgnn.report.collect import _normalizing_expert
+
+    assert _normalizing_expert("go_to_position") == "goal_seeking"
+    assert _normalizing_expert("data_distribution") == "mst"
+    assert _normalizing_expert("coverage") == "coverage_greedy"
+    assert _normalizing_expert("no_such_task") == "goal_seeking"

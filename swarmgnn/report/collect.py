@@ -29,6 +29,7 @@ class EvalResult:
     seed: int
     sizes: dict[str, dict[str, dict[str, Any]]]  # team size -> policy -> {"team_return": {mean, ci95}, ...}
     task_changes: dict[str, Any]  # task settings evaluated with other values than the run trained with
+    reference: str = "goal_seeking"  # the expert whose return the normalized return maps to 1
 
     def metric_names(self) -> list[str]:
         """The task metrics (`metric/NAME` keys) of the first policy at the first team size."""
@@ -177,7 +178,15 @@ def _read_eval(path: Path, task: dict[str, Any]) -> EvalResult:
         seed=int(data.get("seed", 0)),
         sizes=sizes,
         task_changes={k: v for k, v in changes.items() if k not in ("n_agents", "num_envs")},
+        reference=_normalizing_expert(str(data.get("task", task["name"]))),
     )
+
+
+def _normalizing_expert(task: str) -> str:
+    """The task's `normalizing_expert` (normalized return 1), goal_seeking for a task not registered."""
+    from swarmgnn.envs.registry import TASKS
+
+    return TASKS.get(task).normalizing_expert if task in TASKS.names() else "goal_seeking"
 
 
 def _has_team_returns(sizes: Any) -> bool:

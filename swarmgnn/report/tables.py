@@ -72,7 +72,7 @@ def eval_table(result: EvalResult) -> Table:
 
 def size_tables(result: EvalResult) -> list[Table]:
     """Where the eval has several team sizes: team return per policy and team size, and the
-    normalized return (idle = 0, goal-seeking = 1) where the eval has it; none for one size."""
+    normalized return (idle = 0, the task's normalizing expert = 1) where the eval has it; none for one size."""
     if len(result.sizes) < 2:
         return []
     sizes = list(result.sizes)
@@ -84,7 +84,7 @@ def size_tables(result: EvalResult) -> list[Table]:
         returns.rows.append([policy, *[mean_ci(s["team_return"]) if s else "-" for s in stats]])
         normalized.rows.append([policy, *[ratio(s.get("normalized_return")) if s else "-" for s in stats]])
     returns.caption = "team return by team size (mean ± 95% CI)"
-    normalized.caption = "normalized return by team size (idle = 0, goal_seeking = 1)"
+    normalized.caption = f"normalized return by team size (idle = 0, {result.reference} = 1)"
     has_normalized = any(cell != "-" for row in normalized.rows for cell in row[1:])
     return [returns, normalized] if has_normalized else [returns]
 
