@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from swarmgnn.bench import machine, settings
-from swarmgnn.bench.results import ResultFiles, heading, write_results
+from swarmgnn.bench.results import ResultFiles, heading, ratio_text, write_results
 from swarmgnn.core.env import Expert, TeamEnv
 from swarmgnn.core.spaces import ActionSpace
 from swarmgnn.envs import make_task
@@ -213,13 +213,6 @@ def _number(value: float | None, digits: int = 2, suffix: str = "") -> str:
     return "-" if value is None else f"{value:,.{digits}f}{suffix}"
 
 
-def _ratio(value: float | None) -> str:
-    """A ratio: two significant digits below 1 (0.10x, 0.018x), else one decimal (4.7x, 1,225.3x)."""
-    if value is None:
-        return "-"
-    return f"{value:#.2g}x" if value < 1 else f"{value:,.1f}x"
-
-
 def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
     """The page `files.markdown`: the machine, then the env, policy and expert tables and the figure."""
     m = results["machine"]
@@ -244,7 +237,7 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
     for r in results["env"]:
         lines.append(
             f"| {r['num_envs']} | {'yes' if r['graph'] else 'no'} | {r['ms_per_step']:.2f} "
-            f"| {r['steps_per_s']:,.0f} | {_ratio(r['vs_bare_env'])} |"
+            f"| {r['steps_per_s']:,.0f} | {ratio_text(r['vs_bare_env'])} |"
         )
     lines += [
         "",
@@ -259,7 +252,7 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results["policy"]:
-        ratios = [_ratio(r[f"faster_than_{name}"]) for name in EXPERT_FACTORIES]
+        ratios = [ratio_text(r[f"faster_than_{name}"]) for name in EXPERT_FACTORIES]
         lines.append(
             f"| {r['model']} | {r['K']} | {r['nodes']:,} | {r['edges']:,} | {r['params']:,} | {r['act_ms']:.2f} "
             f"| {r['ms_per_step']:.2f} | " + " | ".join(ratios) + " |"
@@ -284,7 +277,7 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
             f"| {r['ms_per_step']:,.2f} | {r['ms_per_env_step']:,.2f} | {_number(r['solves'], 0)} "
             f"| {_number(r['failures'], 0)} | {_number(r['solve_ms_per_solve'])} "
             f"| {_number(None if r['solve_share'] is None else 100 * r['solve_share'], 0, '%')} "
-            f"| {_ratio(r['vs_greedy'])} |"
+            f"| {ratio_text(r['vs_greedy'])} |"
         )
     if files.png is not None:
         lines += ["", f"![policy latency vs K]({files.png.name})"]

@@ -25,7 +25,7 @@ from torch import Tensor
 
 from swarmgnn.bench import machine, settings
 from swarmgnn.bench.aoi_reference import ReferenceAoIEnv
-from swarmgnn.bench.results import ResultFiles, heading, write_results
+from swarmgnn.bench.results import ResultFiles, heading, ratio_text, write_results
 from swarmgnn.envs import make_task
 from swarmgnn.envs.data_distribution.slots import target_of_slot
 from swarmgnn.experiment.timing import timed_calls
@@ -138,11 +138,6 @@ def write(results: dict[str, Any], out: Path, command: str | None = None) -> lis
     )
 
 
-def _ratio(value: float) -> str:
-    """Two significant digits below 10 (0.93x, 2.6x), else one decimal (14.2x)."""
-    return f"{value:#.2g}x" if value < 10 else f"{value:,.1f}x"
-
-
 def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
     """The page `files.markdown`: the setting, the machine and its load, one row per N, the figure."""
     m = results["machine"]
@@ -172,7 +167,7 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
             f"| {r['n_robots']} | {r['num_envs']} | {'yes' if r['agrees'] else 'NO'} "
             f"| {r['receptions_per_step']:.1f} | {r['batched_ms_per_step']:,.2f} "
             f"| {r['batched_robot_steps_per_s']:,.0f} | {r['reference_ms_per_step']:,.2f} "
-            f"| {r['reference_robot_steps_per_s']:,.0f} | {_ratio(r['speedup'])} |"
+            f"| {r['reference_robot_steps_per_s']:,.0f} | {ratio_text(r['speedup'])} |"
         )
     if files.png is not None:
         lines += ["", f"![robot-steps/s vs N]({files.png.name})"]
@@ -195,7 +190,7 @@ def figure(results: dict[str, Any]) -> Figure:
     )
     ax.plot(sizes, [r["reference_robot_steps_per_s"] for r in rows], marker="s", label="numpy reference, one env")
     for r in rows:
-        ax.annotate(_ratio(r["speedup"]), (r["n_robots"], r["batched_robot_steps_per_s"]), fontsize=8)
+        ax.annotate(ratio_text(r["speedup"]), (r["n_robots"], r["batched_robot_steps_per_s"]), fontsize=8)
     ax.set(xscale="log", yscale="log", xlabel="robots N", ylabel="robot-steps/s", xticks=sizes)
     ax.set_xticklabels([str(n) for n in sizes])
     ax.tick_params(axis="x", which="minor", labelbottom=False)

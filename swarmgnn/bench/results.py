@@ -30,6 +30,14 @@ Renderer = Callable[[dict[str, Any], ResultFiles, str], str]
 FigureMaker = Callable[[dict[str, Any]], "Figure"]
 
 
+def ratio_text(value: float | None) -> str:
+    """A ratio for a table: two significant digits below 1 (0.10x, 0.018x), else one decimal (4.7x,
+    1,225.3x); "-" where there is none."""
+    if value is None:
+        return "-"
+    return f"{value:#.2g}x" if value < 1 else f"{value:,.1f}x"
+
+
 def result_files(out: Path, with_figure: bool) -> ResultFiles:
     """The JSON path `out` and the Markdown and PNG paths with the same stem beside it."""
     return ResultFiles(out, out.with_suffix(".md"), out.with_suffix(".png") if with_figure else None)
