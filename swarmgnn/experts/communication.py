@@ -93,20 +93,31 @@ class RoundRobinExpert:
         return slot_of_target(target, levels, level)
 
 
+def _speak_with_probability(wanted: Tensor, p: float, generator: torch.Generator, levels: int, level: int) -> Tensor:
+    """Slots `[B, N]`: each robot addresses `wanted [B, N]` (-1: nobody) with probability p, else is silent."""
+    talk = torch.rand(wanted.shape, generator=generator).to(wanted.device) < p
+    return slot_of_target(torch.where(talk, wanted, -1), levels, level)
+
+
 class MSTExpert:
+    """The tree is recomputed only when the positions change (stationary robots: once per episode)."""
+
     def __init__(self, action_space: ActionSpace, p: float = DEFAULT_MST_P, seed: int = 0) -> None:
         self.action_space, self.p = action_space, float(p)
         self.generator = torch.Generator().manual_seed(seed)
+        self._pos: Tensor | None = None
+        self._parent: Tensor | None = None
+
+    def parents(self, pos: Tensor) -> Tensor:
+        """`[B, N]` MST parent of every robot (-1 for the root) of positions `[B, N, 2]`."""
+        if self._pos is None or self._pos.shape != pos.shape or not torch.equal(self._pos, pos):
+            self._pos, self._parent = pos.clone(), peel_parents(minimum_spanning_tree(pos))
+        assert self._parent is not None
+        return self._parent
 
     def act(self, state: dict[str, Tensor]) -> Tensor:
-        pos = state["pos"]
-        b, n, _ = pos.shape
         levels, level = _full_power(state)
-        parent = peel_parents(minimum_spanning_tree(pos))
-        own = torch.arange(n, device=pos.device).expand(b, n)
-        talk = torch.rand(b, n, generator=self.generator).to(pos.device) < self.p
-        target = torch.where(talk & (parent >= 0), parent, own)
-        return slot_of_target(target, levels, level)
+        return _speak_with_probability(self.parents(state["pos"]), self.p, self.generator, levels, level)
 
 
 class RandomFloodingExpert:
@@ -118,7 +129,5 @@ class RandomFloodingExpert:
         pos = state["pos"]
         b, n, _ = pos.shape
         levels, level = _full_power(state)
-        pick = torch.randint(0, n, (b, n), generator=self.generator).to(pos.device)
-        talk = torch.rand(b, n, generator=self.generator).to(pos.device) < self.p
-        target = torch.where(talk, pick, torch.arange(n, device=pos.device).expand(b, n))
-        return slot_of_target(target, levels, level)
+        pick = torch.randint(0, n, (b, n), generator=self.generator).to(pos.device)  # itself: silence
+        return _speak_with_probability(pick, self.p, self.generator, levels, level)
