@@ -148,6 +148,7 @@ def evaluate(
         "seed": seed,
         "sizes": {},
     }
+    net: nn.Module | None = None
     for n in team_sizes:
         env = build_task(config.task, seed=seed, n_agents=n, num_envs=episodes)
         per_policy: dict[str, Any] = {}
@@ -155,9 +156,7 @@ def evaluate(
             if name == TRAINED:
                 if run_dir is None:
                     raise RunError("--policy trained needs a run folder")
-                # Built for each team size: a head may be sized by the env's action space
-                # (data_distribution's candidates grow with the team).
-                net = load_trained_net(config, run_dir, env, checkpoint)
+                net = net or load_trained_net(config, run_dir, env, checkpoint)
                 policy = trained_policy(net)
             else:
                 policy = expert_policy(name, seed)
