@@ -101,11 +101,13 @@ class DataDistributionEnv:
         self.radio = radio or Radio()
         levels = tuple(power_levels) if power_levels else (float(power),)
         self.power_levels = levels
+        self._level_fractions = torch.tensor(levels, device=self.device)
         self._level_mw = torch.tensor([self.radio.power_mw(f) for f in levels], dtype=torch.float64, device=self.device)
         self.protocol, self.eavesdropping, self.half_duplex = protocol, eavesdropping, half_duplex
         self.mobility, self.max_speed, self.connect_range = mobility, float(max_speed), float(connect_range)
         self.reward_kind, self.flocking_source = reward, flocking_source
         self.half_side = 0.5 * AREA_PER_40 * math.sqrt(n_agents / 40.0)
+        self._half_sides = torch.full((num_envs,), self.half_side, device=self.device)
         self.dt = 2 * HALF_STEP if protocol == "two_way" else HALF_STEP
         self.duration = max_steps * self.dt
         self.action_space = EdgeChoiceActions(n_agents * len(levels))
@@ -141,8 +143,8 @@ class DataDistributionEnv:
             "buffer": self.buffer,
             "time": self.time,
             "step": self._steps,
-            "power_levels": torch.tensor(self.power_levels, device=self.device),
-            "half_side": torch.full((self.num_envs,), self.half_side, device=self.device),
+            "power_levels": self._level_fractions,
+            "half_side": self._half_sides,
         }
 
     def get_state(self) -> dict[str, Any]:
