@@ -504,6 +504,51 @@ def test_episode_return_is_minus_the_time_mean_aoi(protocol):
     assert torch.all(r.final_obs["time"] == 10 * env.dt)
 
 
+@pytest.mark.parametrize(("reward", "mobility"), [("aoi", "stationary"), ("variance", "random_walk")])
+def test_neighbourhood_credit_against_a_loop_over_robots(reward, mobility):
+    n, r = 7, 300.0
+    env = DataDistributionEnv(
+        num_envs=2, n_agents=n, seed=3, max_steps=20, reward=reward, mobility=mobility, credit_range=r
+    )
+    env.reset()
+    expert = MSTExpert(env.action_space, p=0.5, seed=4)
+    for _ in range(6):
+        out = env.step(expert.act(env.state()))
+    pos, vel, buf, time = env.pos, env.vel, env.buffer, env.time
+    scale = env.dt / env.duration
+    for b in range(2):
+        if reward == "aoi":
+            own = [float(time[b] - buf[b, k, :, TIMESTAMP].mean()) for k in range(n)]
+        else:
+            mean_v = vel[b].mean(0)
+            own = [float(((vel[b, k] - mean_v) ** 2).sum()) for k in range(n)]
+        for i in range(n):
+            near = [k for k in range(n) if float((pos[b, i] - pos[b, k]).norm()) <= r]
+            assert i in near
+            expected = -sum(own[k] for k in near) / len(near) * scale
+            assert float(out.reward[b, i]) == pytest.approx(expected, rel=1e-5)
+        # Each robot's own part averages to the team cost: range 0 keeps the team's mean reward.
+        assert sum(own) / n == pytest.approx(-float(out.info["team_reward"][b]) / scale, rel=1e-5)
+
+
+def test_credit_range_zero_and_unbounded():
+    rewards = {}
+    for r in (None, 0.0, 1e9):
+        env = DataDistributionEnv(num_envs=3, n_agents=6, seed=5, max_steps=10, credit_range=r)
+        env.reset()
+        expert = MSTExpert(env.action_space, p=0.5, seed=6)
+        for _ in range(5):
+            out = env.step(expert.act(env.state()))
+        rewards[r] = out
+    team = rewards[None].reward
+    torch.testing.assert_close(rewards[1e9].reward, team)  # every robot's neighbourhood is the team
+    torch.testing.assert_close(rewards[0.0].reward.mean(1), team[:, 0])  # own parts average to the team
+    assert not torch.allclose(rewards[0.0].reward, team)  # and differ between robots
+    with pytest.raises(ConfigError) as err:
+        make_task("data_distribution", credit_range=-1.0)
+    assert err.value.field == "task.options.credit_range"
+
+
 def test_task_builds_and_refuses_bad_config():
     env = make_task("data_distribution", num_envs=2, n_agents=4, max_steps=5, power=0.64, protocol="push")
     assert isinstance(env, DataDistributionEnv) and env.n_agents == 4 and env.dt == 0.5

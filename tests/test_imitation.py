@@ -367,8 +367,8 @@ def test_bc_policy_starts_a_ppo_run(tmp_path) -> None:
 
 
 def test_a_policy_with_a_shared_critic_starts_a_run_with_its_own_critic(tmp_path) -> None:
-    """init_from loads every actor weight and leaves a critic backbone the source lacks at its
-    initialization; a source whose actor differs is refused."""
+    """init_from loads every actor weight and leaves a critic that the source lacks (its backbone and
+    its value head) at its initialization; a source whose actor differs is refused."""
     from swarmgnn.core.errors import RunError
     from swarmgnn.experiment.build import build_policy_net, build_task
     from swarmgnn.experiment.checkpoint import load_checkpoint
@@ -389,13 +389,14 @@ def test_a_policy_with_a_shared_critic_starts_a_run_with_its_own_critic(tmp_path
     own = config_from_dict({"task": task, "model": own_model, **ppo})
     env = build_task(own.task, seed=0)
     net = build_policy_net(own, env)
-    fresh = {k: v.clone() for k, v in net.state_dict().items() if k.startswith("critic_backbone.")}
-    assert fresh
+    critic = ("critic_backbone.", "value_head.")
+    fresh = {k: v.clone() for k, v in net.state_dict().items() if k.startswith(critic)}
+    assert any(k.startswith("critic_backbone.") for k in fresh) and any(k.startswith("value_head.") for k in fresh)
     init_policy_from(net, tmp_path / "bc")
     path = tmp_path / "bc" / "checkpoints" / "last.pt"
     cloned = policy_weights(load_checkpoint(path)["payload"]["learner"], path)
     for name, value in net.state_dict().items():
-        expected = fresh[name] if name.startswith("critic_backbone.") else cloned[name]
+        expected = fresh[name] if name.startswith(critic) else cloned[name]
         assert torch.equal(value, expected), name
     wider = {**MLP_POLICY, "critic": None, "actor": {**MLP_POLICY["actor"], "hidden": [24]}}
     other_config = config_from_dict({"task": task, "model": {"name": "actor_critic", "options": wider}, **ppo})

@@ -123,3 +123,26 @@ def test_list_name_prints_every_setting(name: str) -> None:
         if name in registry:
             for setting_name, *_ in describe_fields(registry.get(name)):
                 assert setting_name in result.output, (name, setting_name)
+
+
+@pytest.mark.parametrize(
+    ("raw", "value"),
+    [
+        ("3e-5", 3e-5),
+        ("1E6", 1e6),
+        ("2.5e+3", 2500.0),
+        ("-2.5E-1", -0.25),
+        ("3.0e-5", 3e-5),
+        ("12", 12),
+        ("1e", "1e"),
+        ("e5", "e5"),
+    ],
+)
+def test_overrides_and_config_files_read_exponent_floats_as_numbers(raw: str, value: object, tmp_path: Path) -> None:
+    """YAML 1.1 leaves `3e-5` a string; configs read it as the number users mean, in overrides and in files."""
+    parsed = parse_overrides([f"learner.options.lr={raw}"])["learner"]["options"]["lr"]
+    assert parsed == value and type(parsed) is type(value)
+    if isinstance(value, float) and value > 0:
+        path = tmp_path / "c.yaml"
+        path.write_text(f"task: {{name: go_to_position}}\nlearner: {{name: ppo, options: {{lr: {raw}}}}}\n")
+        assert load_config(path).learner.options.lr == value

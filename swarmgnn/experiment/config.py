@@ -10,6 +10,7 @@ anything is built or written.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,6 +96,30 @@ class ExperimentConfig(Config):
         return self.learner.options
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, with YAML 1.2's floats: `3e-5` and `1e6` are numbers, as they are in
+    Python and JSON (YAML 1.1 reads floats only with a dot, `3.0e-5`, and leaves `3e-5` a string)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """The YAML document in `text` (safe: plain data only; `3e-5` is a float)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - _Loader is a SafeLoader
+
+
 def parse_overrides(items: list[str]) -> dict[str, Any]:
     """`["learner.options.lr=5e-4", ...]` -> nested dict; values are parsed as YAML."""
     nested: dict[str, Any] = {}
@@ -109,7 +134,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             if not isinstance(node, dict):
                 raise ConfigError(path, "sets a key inside a value that is not a mapping")
         try:
-            node[keys[-1]] = yaml.safe_load(raw)
+            node[keys[-1]] = load_yaml(raw)
         except yaml.YAMLError:
             raise ConfigError(path, f"the value {raw!r} is not valid YAML") from None
     return nested
@@ -201,7 +226,7 @@ def read_yaml(path: Path, field: str) -> Any:
     if not path.is_file():
         raise ConfigError(field, f"no such file {str(path)!r}")
     try:
-        return yaml.safe_load(path.read_text())
+        return load_yaml(path.read_text())
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as err:
         raise ConfigError(field, f"{path} is not readable YAML ({str(err).splitlines()[0]})") from None
 

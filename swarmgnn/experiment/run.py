@@ -26,7 +26,7 @@ from swarmgnn.core.learner import IterationStats, Learner
 from swarmgnn.core.seeding import rng_state, seed_everything, set_rng_state
 from swarmgnn.experiment.build import build_learner, build_policy_net, build_task, model_meta, resolve_device
 from swarmgnn.experiment.checkpoint import check_compatible, load_checkpoint, save_checkpoint, versions
-from swarmgnn.experiment.config import ExperimentConfig, config_from_dict
+from swarmgnn.experiment.config import ExperimentConfig, config_from_dict, load_yaml
 from swarmgnn.experiment.evaluate import policy_weights, run_episodes, trained_policy
 from swarmgnn.experiment.files import write_atomic
 from swarmgnn.experiment.layout import CHECKPOINT, RunLayout
@@ -45,7 +45,7 @@ def load_run_config(run_dir: Path) -> ExperimentConfig:
     if not path.is_file():
         raise RunError(f"run: {str(run_dir)!r} has no config.yaml (not a swarmgnn run folder)")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = load_yaml(path.read_text())
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as err:
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise RunError(f"run: {str(path)!r} is not readable YAML ({reason})") from None
@@ -54,25 +54,37 @@ def load_run_config(run_dir: Path) -> ExperimentConfig:
     return config_from_dict(raw)
 
 
-FRESH_CRITIC = "critic_backbone."  # weights `init_from` may leave at their initialization
+CRITIC_PREFIXES = ("critic_backbone.", "value_head.")  # the critic's weights in an `ActorCritic`
 
 
 def init_policy_from(net: nn.Module, source: Path) -> None:
     """Load the acting network's weights from a run folder (its checkpoints/last.pt) or a checkpoint
-    file into `net`, so a policy from one learner (BC, DAgger) starts another (PPO); shapes must match.
-    A critic backbone that the source lacks (a PPO model with its own critic started from a policy
-    whose critic read the actor's embeddings) starts fresh; every other weight must be there."""
+    file into `net`, so a policy from one learner (BC, DAgger) starts another (PPO). Every actor
+    weight must be there with its shape. The critic (`critic_backbone.*`, `value_head.*`) loads as a
+    whole when the source holds all of it with the same shapes, and otherwise starts fresh: a PPO
+    model with a critic of its own, or another critic mode, starts from a policy whose critic differs."""
     path = source / CHECKPOINT if source.is_dir() else source
     if not path.is_file():
         raise RunError(f"train.init_from: no checkpoint {str(path)!r}")
-    try:
-        result = net.load_state_dict(policy_weights(load_checkpoint(path)["payload"]["learner"], path), strict=False)
-    except RuntimeError as err:
-        raise RunError(f"train.init_from: {str(path)!r} holds another network ({str(err).splitlines()[0]})") from None
-    missing = [key for key in result.missing_keys if not key.startswith(FRESH_CRITIC)]
-    if missing or result.unexpected_keys:
-        keys = ", ".join((missing + list(result.unexpected_keys))[:3])
-        raise RunError(f"train.init_from: {str(path)!r} holds another network (weights that differ: {keys})")
+    weights = policy_weights(load_checkpoint(path)["payload"]["learner"], path)
+    target = net.state_dict()
+
+    def is_critic(key: str) -> bool:
+        return key.startswith(CRITIC_PREFIXES)
+
+    def matches(key: str) -> bool:
+        return key in weights and tuple(weights[key].shape) == tuple(target[key].shape)
+
+    critic = [key for key in target if is_critic(key)]
+    keep_critic = all(matches(key) for key in critic) and {k for k in weights if is_critic(k)} == set(critic)
+    differ = [key for key in target if not is_critic(key) and not matches(key)]
+    differ += [key for key in weights if not is_critic(key) and key not in target]
+    if differ:
+        raise RunError(
+            f"train.init_from: {str(path)!r} holds another network (weights that differ: {', '.join(differ[:3])})"
+        )
+    chosen = {key: value for key, value in weights.items() if keep_critic or not is_critic(key)}
+    net.load_state_dict(chosen, strict=False)
 
 
 def metrics_columns(metric_names: tuple[str, ...], log_keys: tuple[str, ...]) -> list[str]:

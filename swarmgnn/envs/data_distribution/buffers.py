@@ -53,6 +53,11 @@ def merge(buf: Tensor, sender: Tensor) -> Tensor:
     return buf
 
 
+def robot_age_of_information(buf: Tensor, time: Tensor) -> Tensor:
+    """`[B, N]` each robot's AoI: the mean over its entries j of `time - timestamp_ij` (`time` `[B]`)."""
+    return time.to(buf.dtype).unsqueeze(1) - buf[..., TIMESTAMP].mean(dim=2)
+
+
 def age_of_information(buf: Tensor, time: Tensor) -> Tensor:
     """`[B]` AoI: the mean over robots i and entries j of `time - timestamp_ij` (`time` `[B]`)."""
     return time.to(buf.dtype) - buf[..., TIMESTAMP].mean(dim=(1, 2))

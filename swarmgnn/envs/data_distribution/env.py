@@ -22,6 +22,7 @@ from swarmgnn.envs.data_distribution.buffers import (
     age_of_information,
     empty_buffers,
     merge,
+    robot_age_of_information,
 )
 from swarmgnn.envs.data_distribution.graph import BufferGraphBuilder
 from swarmgnn.envs.data_distribution.radio import Phase, Radio, transmit
@@ -57,6 +58,10 @@ class DataDistributionEnv:
     Cost per step: the age of information (`aoi`) or, with `reward="variance"`, the velocity variance
     `sum_c var_i(v_ic)`; reward `-cost * dt / duration` for every robot `[B, N]` (team-shared), so an
     episode's return is minus the time-mean cost. Truncated at `max_steps`; never terminated.
+    With `credit_range` r, robot i's reward is instead minus the mean, over the robots k within r of
+    i (i included), of k's own part of the cost (k's buffer AoI, or `|v_k - mean v|^2`), times
+    `dt / duration`: a local reward whose team mean is the team reward when r covers the team, and
+    that still charges a robot for the interference it causes its neighbours. r = 0: its own part.
 
     Metrics at episode ends: `aoi` (time-mean AoI), `velocity_variance` (time-mean), `delivery_rate`
     (addressed messages delivered / sent, phase 1), `transmissions` (messages sent per robot per step).
@@ -69,7 +74,8 @@ class DataDistributionEnv:
             or flocking (each robot aligns with the velocities in its buffer, no walls).
             flocking_source: "buffer" (the velocities the robot's buffer holds) or "neighbours" (the
             true velocities of the robots within `connect_range`: the reference of perfect
-            communication). max_speed: m/s. connect_range: m.
+            communication). max_speed: m/s. connect_range: m. credit_range: m, or None for the
+            team-shared reward.
     """
 
     # Trained policies are evaluated by sampling: the mode of a communication policy is silence.
@@ -93,6 +99,7 @@ class DataDistributionEnv:
         connect_range: float = 250.0,
         reward: str = "aoi",
         flocking_source: str = "buffer",
+        credit_range: float | None = None,
     ) -> None:
         if n_agents < 2:
             raise ValueError("data distribution needs at least 2 robots")
@@ -106,6 +113,7 @@ class DataDistributionEnv:
         self.protocol, self.eavesdropping, self.half_duplex = protocol, eavesdropping, half_duplex
         self.mobility, self.max_speed, self.connect_range = mobility, float(max_speed), float(connect_range)
         self.reward_kind, self.flocking_source = reward, flocking_source
+        self.credit_range = None if credit_range is None else float(credit_range)
         self.half_side = 0.5 * AREA_PER_40 * math.sqrt(n_agents / 40.0)
         self._half_sides = torch.full((num_envs,), self.half_side, device=self.device)
         self.dt = 2 * HALF_STEP if protocol == "two_way" else HALF_STEP
@@ -124,6 +132,16 @@ class DataDistributionEnv:
         self._sums = torch.zeros(b, 5, device=self.device)  # return, aoi*dt, variance*dt, sent, delivered
         self.last_target = torch.full((b, n), -1, dtype=torch.long, device=self.device)
         self.last_phases: list[Phase] = []
+
+    def _local_cost(self) -> Tensor:
+        """`[B, N]` robot i's cost under `credit_range`: the mean of the robots' own parts of the cost
+        over i's neighbourhood (the robots within `credit_range` of i, i included)."""
+        if self.reward_kind == "aoi":
+            own = robot_age_of_information(self.buffer, self.time)
+        else:
+            own = (self.vel - self.vel.mean(dim=1, keepdim=True)).pow(2).sum(-1)
+        near = (torch.cdist(self.pos, self.pos) <= self.credit_range).to(own.dtype)  # [B, N, N], diagonal 1
+        return (near @ own.unsqueeze(-1)).squeeze(-1) / near.sum(-1)
 
     # --- views -------------------------------------------------------------------------
     def _observe(self) -> Observation:
@@ -287,7 +305,10 @@ class DataDistributionEnv:
         self._steps += 1
         terminated = torch.zeros(b, dtype=torch.bool, device=self.device)
         truncated = self._steps >= self.max_steps
-        reward = team.unsqueeze(1).expand(b, n).clone()
+        if self.credit_range is None:
+            reward = team.unsqueeze(1).expand(b, n).clone()
+        else:
+            reward = -self._local_cost() * (self.dt / self.duration)
         final_obs = self._observe()
         info: dict[str, Tensor] = {"team_reward": team, "aoi": aoi}
         if bool(truncated.any()):

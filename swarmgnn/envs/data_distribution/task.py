@@ -27,6 +27,8 @@ class DataDistributionTask(TaskConfig):
     - `mobility`: stationary, random_walk or flocking (alignment with the buffered velocities, or
       with the true velocities of the neighbours within `connect_range`: `flocking_source`).
     - `reward`: aoi (age of information) or variance (velocity variance, flocking).
+    - `credit_range`: null (the original: every robot gets the team's reward) or metres: robot i's
+      reward is the mean of its neighbours' own costs within that range (0: its own buffer's AoI).
     """
 
     name: ClassVar[str] = "data_distribution"
@@ -48,6 +50,9 @@ class DataDistributionTask(TaskConfig):
         "buffer", "flocking aligns with the buffered velocities, or the true neighbours'", choices=FLOCKING_SOURCES
     )
     reward: str = setting("aoi", "aoi (age of information) or variance (velocity variance)", choices=REWARDS)
+    credit_range: float | None = setting(
+        None, "m: each robot's reward is its neighbourhood's mean cost (null: the team's)", ge=0, le=1e9
+    )
     min_sinr_db: float = setting(1.0, "dB a reception needs (> 0: one sender per receiver)", gt=0, le=60)
     noise_dbm: float = setting(-50.0, "dBm of the receiver noise", ge=-200, le=100)
     frequency_ghz: float = setting(2.4, "carrier frequency, GHz", gt=0, le=1_000)
@@ -105,4 +110,5 @@ class DataDistributionTask(TaskConfig):
             connect_range=self.connect_range,
             reward=self.reward,
             flocking_source=self.flocking_source,
+            credit_range=self.credit_range,
         )
