@@ -379,7 +379,7 @@ def speed(args: argparse.Namespace) -> dict[str, Any]:
     table = []
     for model, b in settings:
         frames = ROLLOUT_STEPS * b
-        row: dict[str, Any] = {"model": model, "num_envs": b, "frames_per_batch": frames}
+        row: dict[str, Any] = {"model": model, "label": LABELS[model], "num_envs": b, "frames_per_batch": frames}
         got = samples[f"{model}/{b}"]
         for side in ("swarmgnn", "benchmarl"):
             row[side] = rates(got[side], frames)
@@ -430,6 +430,7 @@ def speed(args: argparse.Namespace) -> dict[str, Any]:
         "load_after": [round(x, 2) for x in load_after],
         "uptime_before": uptime_before,
         "uptime_after": uptime_after,
+        "note": args.note,
         "rows": table,
         "samples": samples,
     }
@@ -632,6 +633,7 @@ def speed_lines(result: dict[str, Any]) -> list[str]:
         "",
         f"Load (`uptime`) before: {result['uptime_before']}",
         f"after: {result['uptime_after']} (the measuring processes themselves count about 1 of it).",
+        *([f"Circumstances: {result['note']}"] if result.get("note") else []),
         "",
         "| model | B | frames/batch | side | collection frames/s | update frames/s | iteration frames/s "
         "| load (1 min), lowest - highest |",
@@ -794,6 +796,7 @@ def main(argv: list[str] | None = None) -> None:
         p.add_argument("--warmup", type=int, default=1, help="untimed iterations first")
         p.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
         p.add_argument("--envs", nargs="+", type=int, default=[64, 256], help="B")
+        p.add_argument("--note", default="", help="what else the machine was doing, for the page")
     for name in ("train", "all"):
         p = sub.choices[name] if name in sub.choices else sub.add_parser(name, help="BenchMARL on go_to_position")
         p.add_argument("--frames", type=int, default=256_000, help="frames (env-steps) per side")

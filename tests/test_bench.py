@@ -131,6 +131,10 @@ def test_machine_info_records_the_load_before_and_after():
     assert text.startswith(f"Machine: {info['cpu_count']} CPU cores") and "scipy" in text and "\n" not in text
     assert machine.busy({**info, "load_average_before": [99.0, 0, 0]})
     assert not machine.busy({**info, "load_average_before": None, "load_average_after": None})
+    # The load after a run counts the bench's own threads: one busy thread on 2 cores is not "busy".
+    quiet = {**info, "cpu_count": 2, "torch_threads": 1, "load_average_before": [0.2, 0, 0]}
+    assert not machine.busy({**quiet, "load_average_after": [1.05, 0, 0]})
+    assert machine.busy({**quiet, "load_average_after": [2.2, 0, 0]})
 
 
 def _page(results, files, command):
@@ -211,3 +215,18 @@ def test_render_reference_crops_are_centred_on_their_robots():
     centre = crops[:, :, render.SIZE // 2 - 1 : render.SIZE // 2 + 1, render.SIZE // 2 - 1 : render.SIZE // 2 + 1]
     # VMAS draws robots blue at half opacity: blue stays ahead of red over any background here.
     assert (centre[:, 2] >= centre[:, 0] + 0.1).all()
+
+
+def test_ppo_page_shows_the_benchmarl_comparison_beside_it(tmp_path):
+    """bench ppo's page carries the iteration figures of ppo_vs_benchmarl.json when it lies beside the page."""
+    from swarmgnn.bench import ppo
+
+    results = json.loads((RESULTS / "bench_ppo.json").read_text())
+    alone = ppo.write(results, tmp_path / "bench_ppo.json")[1].read_text()
+    assert "swarmgnn / BenchMARL" not in alone
+    comparison = json.loads((RESULTS / "ppo_vs_benchmarl.json").read_text())
+    (tmp_path / "ppo_vs_benchmarl.json").write_text(json.dumps(comparison))
+    page = ppo.write(results, tmp_path / "bench_ppo.json")[1].read_text()
+    for row in comparison["speed"]["rows"]:
+        assert f"| {row['label']} | {row['num_envs']} |" in page
+        assert f"**{row['iteration_ratio']:.2f}**" in page

@@ -59,8 +59,12 @@ def finish(info: dict[str, Any]) -> dict[str, Any]:
 
 
 def busy(info: dict[str, Any]) -> bool:
-    """Whether other processes kept more than half of the cores busy before or after the run."""
-    loads = [load[0] for load in (info["load_average_before"], info["load_average_after"]) if load]
+    """Whether other processes kept more than half of the cores busy before or after the run. The
+    1-minute load after the run still counts the bench's own threads, so those are taken off it."""
+    before, after = info["load_average_before"], info["load_average_after"]
+    loads = [before[0]] if before else []
+    if after:
+        loads.append(after[0] - (info.get("torch_threads") or 1))
     return bool(loads) and max(loads) > 0.5 * (info["cpu_count"] or 1)
 
 

@@ -10,6 +10,7 @@ env itself takes). Updates are one epoch over such a rollout in minibatches of
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -130,6 +131,37 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
         "",
         "Against BenchMARL's MAPPO on VMAS navigation, both sides measured in turns in one run: "
         "[ppo_vs_benchmarl.md](ppo_vs_benchmarl.md) (`bash scripts/benchmarl_compare.sh`).",
+        *benchmarl_lines(files.json.parent / BENCHMARL_RESULTS),
         "",
     ]
     return "\n".join(lines)
+
+
+BENCHMARL_RESULTS = "ppo_vs_benchmarl.json"  # what scripts/benchmarl_compare.py writes beside this page
+
+
+def benchmarl_lines(path: Path) -> list[str]:
+    """The iteration frames/s of both sides from the BenchMARL comparison's JSON at `path`, when
+    there is one (its `speed` part), with when it was measured; nothing otherwise."""
+    try:
+        speed = json.loads(path.read_text()).get("speed")
+    except (OSError, ValueError):
+        return []
+    if not speed:
+        return []
+    lines = [
+        "",
+        f"Its iteration figures (frames/s, one thread each), measured {speed['uptime_before'].split(' up ')[0]} "
+        f"UTC; load before: {speed['uptime_before'].split('load average: ')[-1]}"
+        + (f". {speed['note']}" if speed.get("note") else "."),
+        "",
+        "| model | B | swarmgnn | BenchMARL | swarmgnn / BenchMARL |",
+        "|---|---|---|---|---|",
+    ]
+    for row in speed["rows"]:
+        lines.append(
+            f"| {row.get('label', row['model'])} | {row['num_envs']} "
+            f"| {row['swarmgnn']['iteration_frames_per_s']:.0f} | {row['benchmarl']['iteration_frames_per_s']:.0f} "
+            f"| **{row['iteration_ratio']:.2f}** |"
+        )
+    return lines
