@@ -533,8 +533,8 @@ def test_neighbourhood_credit_against_a_loop_over_robots(reward, mobility):
 
 def test_credit_range_zero_and_unbounded():
     rewards = {}
-    for r in (None, 0.0, 1e9):
-        env = DataDistributionEnv(num_envs=3, n_agents=6, seed=5, max_steps=10, credit_range=r)
+    for r in (None, 0.0, 1e9):  # 40 robots: more than torch.cdist's exact path takes
+        env = DataDistributionEnv(num_envs=3, n_agents=40, seed=5, max_steps=10, credit_range=r)
         env.reset()
         expert = MSTExpert(env.action_space, p=0.5, seed=6)
         for _ in range(5):

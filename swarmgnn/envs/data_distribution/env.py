@@ -140,7 +140,9 @@ class DataDistributionEnv:
             own = robot_age_of_information(self.buffer, self.time)
         else:
             own = (self.vel - self.vel.mean(dim=1, keepdim=True)).pow(2).sum(-1)
-        near = (torch.cdist(self.pos, self.pos) <= self.credit_range).to(own.dtype)  # [B, N, N], diagonal 1
+        # Differences, not torch.cdist: its matrix-product path leaves the diagonal off zero for N > 25.
+        gap = (self.pos.unsqueeze(2) - self.pos.unsqueeze(1)).pow(2).sum(-1)
+        near = (gap <= self.credit_range**2).to(own.dtype)  # [B, N, N], diagonal 1
         return (near @ own.unsqueeze(-1)).squeeze(-1) / near.sum(-1)
 
     # --- views -------------------------------------------------------------------------
