@@ -2,7 +2,8 @@
 # Flocking with delayed communication (CoRL'19): train, evaluate, plot — docs/results/flocking_delayed.md.
 #
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
-#                                                       k-sweep-short longer-a longer-b eval figures
+#                                                       k-sweep-short longer-a longer-b wide-a wide-b
+#                                                       eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -14,7 +15,8 @@
 # at both radii exactly as the original did (one environment), to compare. The other tables use the
 # shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions);
 # k-sweep-short is cost vs K in that regime at r = 1.0 (2 seeds); stages longer-a/b run its learner on
-# 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0).
+# 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0); wide-a/b (seeds 0, 1) train K = 3 at r = 1.0
+# in the shorter regime with a wider network, for 12 and for 36 rounds.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -94,6 +96,18 @@ k_sweep_short() {  # K = 1..4, seeds 0 and 1, r = 1.0, the shorter regime
   done
 }
 
+WIDE=(model.options.actor.filter_width=64 "model.options.actor.hidden=[64, 64]")
+WIDE_LONG=("${WIDE[@]}" train.total_transitions=57600 learner.options.buffer_size=20000)
+
+wide() {  # SEED: K = 3, r = 1.0 in the shorter regime with a 64-wide filter and two 64-unit layers, then the
+  # same for 36 rounds (57,600 transitions; beta is below 0.01 after 13) with a 20k-state buffer
+  local seed=$1
+  train "wide_k3_r1.0" "$seed" configs/flocking_k3.yaml "${WIDE[@]}"
+  evaluate "$RUNS/wide_k3_r1.0-seed$seed"
+  train "wide_long_k3_r1.0" "$seed" configs/flocking_k3.yaml "${WIDE_LONG[@]}"
+  evaluate "$RUNS/wide_long_k3_r1.0-seed$seed"
+}
+
 evaluations() {
   for r in 1.0 0.5; do
     for k in 1 2 3 4; do
@@ -146,7 +160,7 @@ figures() {
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b eval figures)
+[ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b eval figures)
 for stage in "${stages[@]}"; do
   case $stage in
     k-sweep-a) k_sweep 1.0 ;;
@@ -155,9 +169,11 @@ for stage in "${stages[@]}"; do
     k-sweep-short) k_sweep_short ;;
     longer-a) longer 1.0 ;;
     longer-b) longer 0.5 ;;
+    wide-a) wide 0 ;;
+    wide-b) wide 1 ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b eval figures" >&2; exit 2 ;;
   esac
 done
