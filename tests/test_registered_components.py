@@ -146,3 +146,14 @@ def test_overrides_and_config_files_read_exponent_floats_as_numbers(raw: str, va
         path = tmp_path / "c.yaml"
         path.write_text(f"task: {{name: go_to_position}}\nlearner: {{name: ppo, options: {{lr: {raw}}}}}\n")
         assert load_config(path).learner.options.lr == value
+
+
+def test_whole_number_floats_fill_integer_fields() -> None:
+    """`train.total_transitions=1e6` is the integer 1,000,000; a fraction is still refused."""
+    from swarmgnn.core.errors import ConfigError
+
+    base = {"task": {"name": "go_to_position"}, "learner": {"name": "ppo"}}
+    config = config_from_dict(merge(base, parse_overrides(["train.total_transitions=1e6"])))
+    assert config.train.total_transitions == 1_000_000 and type(config.train.total_transitions) is int
+    with pytest.raises(ConfigError, match="train.total_transitions: expected an integer, got 2.5"):
+        config_from_dict(merge(base, parse_overrides(["train.total_transitions=2.5"])))

@@ -214,6 +214,8 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
     if hint is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return value
+        if isinstance(value, float) and value.is_integer():  # `1e6` transitions: a whole number
+            return int(value)
         raise ConfigError(path, f"expected an integer, got {_show(value)}")
     if hint is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
