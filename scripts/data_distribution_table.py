@@ -91,7 +91,7 @@ def main() -> None:
         ax.set_ylabel("mean AoI (time units)")
         ax.grid(alpha=0.3)
     axes[0].plot(list(ORIGINAL_POWER), [v[1] for v in ORIGINAL_POWER.values()], "k--", label="MST, original")
-    for k, style in ((0, "s:"), (1, "^:"), (3, "D:")):
+    for k, style in ((0, "s:"), (1, "^:"), (3, "D:"), (5, "v:")):
         sizes = learned_by_size(Path("runs/dd") / f"dagger_K{k}_s0")
         if sizes:
             axes[1].plot(list(sizes), list(sizes.values()), style, label=f"GN-MLP DAgger, K = {k}")
