@@ -1,6 +1,6 @@
 """The batched rasterizer (`swarmgnn.sensors`): crops centred on their robots, exact pixel sets of
 circles and boxes, identity with a per-pixel Python reference, visibility, drawing order, shapes,
-dtypes and passes."""
+dtypes and passes; the compiled and the torch drawing give the same images."""
 
 from __future__ import annotations
 
@@ -8,10 +8,11 @@ import pytest
 import torch
 
 from swarmgnn.core.errors import ConfigError
-from swarmgnn.sensors import Boxes, Circles, Scene, render_scene, robot_crops
+from swarmgnn.sensors import Boxes, Circles, Scene, raster, render_scene, robot_crops
 
 RED, GREEN, BLUE, GREY = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.5, 0.5, 0.5)
 WHITE = (1.0, 1.0, 1.0)
+DRAWINGS = ("compiled", "torch")
 
 
 def _pixels_of(image: torch.Tensor, colour: tuple[float, float, float]) -> set[tuple[int, int]]:
@@ -112,26 +113,64 @@ def test_crops_follow_each_robot_in_each_environment():
         assert _pixels_of(crops[b, 0], RED) == set()
 
 
+@pytest.mark.parametrize("backend", DRAWINGS)
 @pytest.mark.parametrize("dyadic,dtype", [(False, torch.float64), (True, torch.float32), (True, torch.float64)])
-def test_crops_equal_the_per_pixel_reference(dyadic, dtype):
+def test_crops_equal_the_per_pixel_reference(dyadic, dtype, backend):
     gen = torch.Generator().manual_seed(3)
     for fov, size in ((1.0, 16), (0.75, 9), (2.5, 12)):
         scene, pos = random_scene(3, gen, dtype, dyadic)
-        ours = robot_crops(scene, pos, fov, size)
+        ours = robot_crops(scene, pos, fov, size, backend=backend)
         assert torch.equal(ours, reference_crops(scene, pos, fov, size))
 
 
-def test_full_view_equals_the_reference_and_a_crop_of_the_same_window():
+@pytest.mark.parametrize("backend", DRAWINGS)
+def test_full_view_equals_the_reference_and_a_crop_of_the_same_window(backend):
     gen = torch.Generator().manual_seed(4)
     scene, pos = random_scene(2, gen, torch.float32, dyadic=True)
     extent = (-1.25, 1.0, -0.5, 1.25)  # 2.25 wide, 1.75 high
-    view = render_scene(scene, (14, 18), extent)
+    view = render_scene(scene, (14, 18), extent, backend=backend)
     assert view.shape == (2, 3, 14, 18)
     for b in range(2):
         assert torch.equal(view[b], _reference_view(scene, b, -1.25, 1.25, 2.25 / 18, 1.75 / 14, 14, 18))
-    window = render_scene(scene, 16, (-1.0, 1.0, -0.5, 1.5))
-    crop = robot_crops(scene, torch.tensor([0.0, 0.5]).expand(2, 1, 2), 2.0, 16)
+    window = render_scene(scene, 16, (-1.0, 1.0, -0.5, 1.5), backend=backend)
+    crop = robot_crops(scene, torch.tensor([0.0, 0.5]).expand(2, 1, 2), 2.0, 16, backend=backend)
     assert torch.equal(window, crop[:, 0])
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_and_torch_drawing_give_the_same_images(dtype):
+    # Non-dyadic float32 coordinates round in both paths; shapes that leave the view, a shape
+    # with a NaN centre and one very far away are drawn (or not) alike.
+    gen = torch.Generator().manual_seed(7)
+    for b, n, fov, size in ((6, 4, 0.5, 64), (3, 2, 3.0, 33), (2, 5, 0.05, 8), (4, 1, 1.0, 1)):
+        scene, pos = random_scene(b, gen, dtype, robots=n)
+        boxes = scene.layers[0]
+        centre = boxes.centre.clone()
+        centre[0, 0] = float("nan")
+        centre[-1, 1] = 1e30
+        scene = Scene(
+            (Boxes(centre, boxes.half_size, boxes.colour, boxes.visible), *scene.layers[1:]), scene.background
+        )
+        for out in (torch.float32, torch.uint8):
+            compiled = robot_crops(scene, pos, fov, size, dtype=out, backend="compiled")
+            assert torch.equal(compiled, robot_crops(scene, pos, fov, size, dtype=out, backend="torch"))
+        extent = (-1.1, 0.9, -0.7, 1.3)
+        assert torch.equal(
+            render_scene(scene, (size, 2 * size), extent),
+            render_scene(scene, (size, 2 * size), extent, backend="torch"),
+        )
+
+
+def test_auto_draws_compiled_on_the_cpu(monkeypatch):
+    scene, pos = random_scene(2, torch.Generator().manual_seed(8), torch.float32)
+
+    def not_this_path(*args, **kwargs):
+        raise AssertionError("the torch drawing ran")
+
+    monkeypatch.setattr(raster, "_draw_vectorized", not_this_path)
+    assert robot_crops(scene, pos, 0.5, 8).shape == (2, 3, 3, 8, 8)
+    with pytest.raises(AssertionError, match="torch drawing"):
+        robot_crops(scene, pos, 0.5, 8, backend="torch")
 
 
 def test_full_view_rows_go_down_in_world_y():
@@ -181,13 +220,14 @@ def test_shapes_dtype_range_and_passes_give_the_same_images(b, n, size, dtype):
     assert crops.shape == (b, n, 3, size, size) and crops.dtype == torch.float32
     assert crops.min() >= 0 and crops.max() <= 1
     for max_elements in (1, size * size * 3, 50_000):
-        assert torch.equal(robot_crops(scene, pos, fov=0.8, size=size, max_elements=max_elements), crops)
+        torch_drawn = robot_crops(scene, pos, fov=0.8, size=size, max_elements=max_elements, backend="torch")
+        assert torch.equal(torch_drawn, crops)
     # uint8 crops are the float crops' colours rounded to 0..255.
     as_bytes = robot_crops(scene, pos, fov=0.8, size=size, dtype=torch.uint8)
     assert as_bytes.dtype == torch.uint8 and torch.equal(as_bytes, (crops * 255).round().to(torch.uint8))
     view = render_scene(scene, size, (-1.0, 1.0, -1.0, 1.0))
     assert view.shape == (b, 3, size, size) and view.dtype == torch.float32
-    assert torch.equal(render_scene(scene, size, (-1.0, 1.0, -1.0, 1.0), max_elements=1), view)
+    assert torch.equal(render_scene(scene, size, (-1.0, 1.0, -1.0, 1.0), max_elements=1, backend="torch"), view)
 
 
 def test_empty_layers_and_no_robots():
@@ -206,6 +246,8 @@ def test_bad_input_is_a_config_error():
         (lambda: robot_crops(scene, pos, 1.0, 0), "size"),
         (lambda: robot_crops(scene, pos, 1.0, max_elements=0), "max_elements"),
         (lambda: robot_crops(scene, pos, 1.0, dtype=torch.int32), "dtype"),
+        (lambda: robot_crops(scene, pos, 1.0, backend="numba"), "backend"),
+        (lambda: robot_crops(Scene((Circles.of(pos.half(), 0.1, RED),)), pos, 1.0, backend="compiled"), "backend"),
         (lambda: render_scene(scene, 8, (1.0, 0.0, 0.0, 1.0)), "extent"),
         (lambda: Circles(pos, torch.ones(2, 2), torch.ones(2, 1, 3), torch.ones(2, 1, dtype=torch.bool)), "radius"),
         (lambda: Boxes.of(pos, (0.1, 0.1), RED, torch.ones(2, 1)), "visible"),

@@ -12,15 +12,22 @@ computed in the scene's dtype in that order, and a pixel shows the topmost visib
 test (`Circles`, `Boxes`) its centre passes, else the background.
 
 The M images (B x N crops, or B views) are drawn with no Python loop over robots or
-environments. For each layer the (image, shape) pairs whose bounding boxes reach an image are
-found first, and each pair is tested on the pixels of a window over its shape's bounding box
-only. Images are drawn in chunks of `max(1, max_elements // (H * W))` images (`max_elements` =
-`MAX_ELEMENTS` = 2^20 by default: 256 crops of 64 x 64), and each chunk's pairs of a layer are
-tested in passes of `max(1, max_elements // window pixels)` pairs, so no temporary holds more
-than `max(max_elements, H * W)` pixel entries (4 MiB per float32 temporary by default) however
-many shapes overlap. Per pixel a chunk keeps the id of the topmost shape found so far (int16;
-the largest id wins: `scatter_reduce_` with `amax`), then looks the colours up into the result
-`[M, 3, H, W]`, the one allocation proportional to M.
+environments, by one of two drawings that give the same images bit for bit (`backend`):
+
+- **compiled** (`raster_kernel`, numba; the default on the CPU for float32 and float64 scenes):
+  each image is painted in drawing order, each visible shape testing only the pixels of its own
+  bounding box (plus a pixel of slack), and a later shape overwrites an earlier one. One thread.
+- **torch** (vectorized, any device): for each layer the (image, shape) pairs whose bounding
+  boxes reach an image are found first, and each pair is tested on the pixels of a window over
+  its shape's bounding box only. Images are drawn in chunks of `max(1, max_elements // (H * W))`
+  images (`max_elements` = `MAX_ELEMENTS` = 2^20 by default: 256 crops of 64 x 64), and each
+  chunk's pairs of a layer are tested in passes of `max(1, max_elements // window pixels)`
+  pairs, so no temporary holds more than `max(max_elements, H * W)` pixel entries (4 MiB per
+  float32 temporary by default) however many shapes overlap. Per pixel a chunk keeps the id of
+  the topmost shape found so far (int16; the largest id wins: `scatter_reduce_` with `amax`),
+  then looks the colours up into the result `[M, 3, H, W]`, the one allocation proportional
+  to M. On the CPU it is several times slower than the compiled painter
+  (docs/results/bench_render.md).
 """
 
 from __future__ import annotations
@@ -29,9 +36,11 @@ import torch
 from torch import Tensor
 
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.sensors import raster_kernel
 from swarmgnn.sensors.scene import Circles, Layer, Scene
 
 MAX_ELEMENTS = 1 << 20
+BACKENDS = ("auto", "compiled", "torch")
 
 
 def _shape_extent(layer: Layer, dtype: torch.dtype) -> Tensor:
@@ -110,6 +119,37 @@ def _pair_ids(
     return in_rows[:, :, None] * in_x[:, None, :]
 
 
+def _palette(scene: Scene, dtype: torch.dtype) -> Tensor:
+    """[B, 1 + shapes, 3] `dtype`: the scene's palette, rounded to 0..255 for uint8."""
+    palette = scene.palette()
+    return (palette * 255).round_().to(torch.uint8) if dtype == torch.uint8 else palette
+
+
+def _draw_compiled(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], dtype: torch.dtype):
+    """`_draw` on the CPU by the compiled painter (`raster_kernel`), one layer per call."""
+    m, h, w = env.shape[0], y.shape[1], x.shape[1]
+    out = torch.empty(m, 3, h, w, dtype=dtype)
+    palette = _palette(scene, dtype)  # [B, 1 + shapes, 3]
+    env_np = env.contiguous().numpy()
+    x_np, y_np = x.contiguous().numpy(), y.contiguous().numpy()
+    out_np = out.numpy()
+    raster_kernel.fill_background(out_np, env_np, palette[:, 0].contiguous().numpy())
+    first = 1
+    for layer in scene.layers:
+        k = layer.shape_count()
+        if k:
+            colour = palette[:, first : first + k].contiguous().numpy()
+            centre = layer.centre.to(x.dtype).contiguous().numpy()
+            visible = layer.visible.contiguous().numpy()
+            if isinstance(layer, Circles):
+                size, draw = layer.radius.to(x.dtype).contiguous().numpy(), raster_kernel.draw_circles
+            else:
+                size, draw = layer.half_size.to(x.dtype).contiguous().numpy(), raster_kernel.draw_boxes
+            draw(out_np, env_np, x_np, y_np, centre, pitch[0], pitch[1], size, visible, colour)
+        first += k
+    return out
+
+
 def _draw(
     scene: Scene,
     env: Tensor,
@@ -118,10 +158,38 @@ def _draw(
     pitch: tuple[float, float],
     max_elements: int,
     dtype: torch.dtype = torch.float32,
+    backend: str = "auto",
 ) -> Tensor:
     """[M, 3, H, W] `dtype` (float32 in [0, 1] or uint8): M images, image m of environment `env[m]`
     with pixel columns centred at `x` [M, W] and rows at `y` [M, H], pixels `pitch` (width,
-    height) apart.
+    height) apart. `backend`: "compiled" (CPU only), "torch" or "auto" (compiled on the CPU for
+    float32 and float64 scenes, else torch); both give the same images."""
+    if max_elements < 1:
+        raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
+    if dtype not in (torch.float32, torch.uint8):
+        raise ConfigError("dtype", f"must be torch.float32 or torch.uint8, got {dtype}")
+    if backend not in BACKENDS:
+        raise ConfigError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    compilable = x.device.type == "cpu" and x.dtype in (torch.float32, torch.float64)
+    if backend == "compiled" and not compilable:
+        raise ConfigError(
+            "backend", f"'compiled' needs a float32 or float64 scene on the CPU, got {x.dtype}, {x.device}"
+        )
+    if backend == "compiled" or (backend == "auto" and compilable):
+        return _draw_compiled(scene, env, x, y, pitch, dtype)
+    return _draw_vectorized(scene, env, x, y, pitch, max_elements, dtype)
+
+
+def _draw_vectorized(
+    scene: Scene,
+    env: Tensor,
+    x: Tensor,
+    y: Tensor,
+    pitch: tuple[float, float],
+    max_elements: int,
+    dtype: torch.dtype,
+) -> Tensor:
+    """`_draw` in vectorized torch ops, on any device.
 
     Drawn in chunks of `max(1, max_elements // (H * W))` images. Within a chunk the (image,
     shape) pairs of each layer are tested on windows over their shapes' bounding boxes
@@ -129,10 +197,6 @@ def _draw(
     `max(1, max_elements // window pixels)` pairs. Per pixel the chunk keeps 0 (background) or
     1 + the drawing-order index of the topmost shape found so far (the largest wins, as later
     shapes have larger ones), then looks its colour up."""
-    if max_elements < 1:
-        raise ConfigError("max_elements", f"must be an integer >= 1, got {max_elements}")
-    if dtype not in (torch.float32, torch.uint8):
-        raise ConfigError("dtype", f"must be torch.float32 or torch.uint8, got {dtype}")
     m, h, w = env.shape[0], y.shape[1], x.shape[1]
     step = max(1, max_elements // (h * w))  # images per chunk
     index_dtype = torch.int16 if scene.shape_count() < torch.iinfo(torch.int16).max else torch.int32
@@ -144,9 +208,7 @@ def _draw(
         ids = (shapes + first).to(index_dtype)
         layers.append((layer, images, shapes, ids, torch.searchsorted(images, chunk_starts).tolist()))
         first += layer.shape_count()
-    palette = scene.palette().transpose(1, 2)  # [B, 3, 1 + shapes]
-    if dtype == torch.uint8:
-        palette = (palette * 255).round_().to(torch.uint8)
+    palette = _palette(scene, dtype).transpose(1, 2)  # [B, 3, 1 + shapes]
     out = torch.empty(m, 3, h * w, dtype=dtype, device=x.device)
     for c, start in enumerate(range(0, m, step)):
         stop = min(m, start + step)
@@ -183,6 +245,7 @@ def robot_crops(
     *,
     max_elements: int = MAX_ELEMENTS,
     dtype: torch.dtype = torch.float32,
+    backend: str = "auto",
 ) -> Tensor:
     """Square world-aligned crops of `scene`, one centred on each robot.
 
@@ -192,7 +255,8 @@ def robot_crops(
     shows environment b with pixel (0, 0) at world (-fov/2, +fov/2) from robot n, so pixel
     (i, j) has its centre at x = (cx - fov/2) + (j + 0.5) * fov / size and
     y = (cy + fov/2) - (i + 0.5) * fov / size for the robot at (cx, cy). Computed in the scene's
-    dtype; `max_elements` bounds the temporaries (module docstring).
+    dtype; `backend` chooses the drawing ("auto": compiled on the CPU, module docstring) and
+    `max_elements` bounds the torch drawing's temporaries.
     """
     if centres.dim() != 3 or centres.shape[-1] != 2 or centres.shape[0] != scene.batch_size:
         raise ConfigError("centres", f"expected shape [{scene.batch_size}, N, 2], got {list(centres.shape)}")
@@ -209,7 +273,8 @@ def robot_crops(
     top = flat[:, 1, None] + fov / 2
     x = left + offsets  # [B * N, size]
     y = top - offsets  # [B * N, size]
-    return _draw(scene, env, x, y, (fov / size, fov / size), max_elements, dtype).view(b, n, 3, size, size)
+    pitch = (fov / size, fov / size)
+    return _draw(scene, env, x, y, pitch, max_elements, dtype, backend).view(b, n, 3, size, size)
 
 
 def render_scene(
@@ -218,6 +283,7 @@ def render_scene(
     extent: tuple[float, float, float, float],
     *,
     max_elements: int = MAX_ELEMENTS,
+    backend: str = "auto",
 ) -> Tensor:
     """The whole view `extent` = (x_min, x_max, y_min, y_max) of every environment, for videos.
 
@@ -235,4 +301,4 @@ def render_scene(
     x = (x_min + _pixel_offsets(x_max - x_min, w, dtype, device)).expand(b, w)
     y = (y_max - _pixel_offsets(y_max - y_min, h, dtype, device)).expand(b, h)
     pitch = ((x_max - x_min) / w, (y_max - y_min) / h)
-    return _draw(scene, torch.arange(b, device=device), x, y, pitch, max_elements)
+    return _draw(scene, torch.arange(b, device=device), x, y, pitch, max_elements, backend=backend)
