@@ -162,6 +162,24 @@ def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | N
     plt.close(fig)
 
 
+def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1)) -> str:
+    """GN-MLP and GN-Linear per training seed (seed 0: bc_<core>_K<K>, seed S: bc_<core>_K<K>_s<S>)."""
+    head = [f"{core} seed {seed}" for core in ("GN-MLP", "GN-Linear") for seed in seeds]
+    lines = ["| K | " + " | ".join(head) + " | GN-MLP mean | GN-Linear mean |", "|---" * (len(head) + 3) + "|"]
+    for k in KS:
+        cells, means = [], []
+        for core in ("mlp", "linear"):
+            values = []
+            for seed in seeds:
+                stats = _stats(root, f"bc_{core}_K{k}" + (f"_s{seed}" if seed else ""), "best", "trained")
+                cells.append(_cell(stats))
+                if stats:
+                    values.append(stats["team_return"]["mean"])
+            means.append(f"{sum(values) / len(values):.1f}" if len(values) == len(seeds) else "-")
+        lines.append(f"| {k} | " + " | ".join(cells + means) + " |")
+    return "\n".join(lines)
+
+
 def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     lines = ["| setting | policy | reward | coverage | s / episode |", "|---|---|---|---|---|"]
     for setting, run, name, policy in rows:
@@ -184,6 +202,7 @@ def main() -> None:
     times_md, times = timing_table(root)
     print("## Mean episode reward vs K\n\n" + rewards_md + "\n")
     print("## Fraction of points of interest visited vs K\n\n" + coverage_table(root) + "\n")
+    print("## Training seeds (same datasets and evaluation episodes)\n\n" + seeds_table(root) + "\n")
     print("## Time per episode vs K\n\n" + times_md + "\n")
     print("## Time per episode in a batch of 100 (swarmgnn eval)\n\n" + batched_timing_table(root) + "\n")
     explore = [

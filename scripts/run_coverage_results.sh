@@ -2,7 +2,7 @@
 # Coverage and exploration on the original's real map: record, train, evaluate — docs/results/coverage.md.
 #
 #   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval after explore zero-shot timing
-#                                                       (none given: all, in that order)
+#                                                       seeds (none given: all, in that order)
 #   KS="3 5 9 13 19" (default): the receptive fields / expert horizons compared.
 #
 # record:    per K, 16,000 expert states (320 episodes of 16 windows, 4 robots, 50 steps) of the OR-Tools
@@ -20,6 +20,9 @@
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
 #            waypoints), coverage and exploration, 10 episodes, beside greedy and the PyVRP expert at the same K.
 # timing:    scripts/coverage_timing.py: seconds per episode alone (one environment) of each policy vs K.
+# seeds:     for each seed in SEEDS (default "1"), the train stage again with that training seed (the same
+#            datasets: only the initialization and the order of the Adam batches change), to
+#            runs/coverage/bc_{mlp,linear}_K<K>_s<SEED>, each evaluated on the same 100 episodes (policy only).
 # Every run is `swarmgnn train`, resumed where it stopped; finished files are skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -113,10 +116,22 @@ stage_zero-shot() {
   evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100_vrp_pyvrp --policy vrp_pyvrp --no-baselines "${map[@]}"
 }
 
+stage_seeds() {
+  for seed in ${SEEDS:-1}; do
+    for k in $KS; do
+      for core in mlp linear; do
+        local run="$RUNS/bc_${core}_K${k}_s$seed"
+        train "$run" "$k" "$core" "$RUNS/data/vrp_ortools_K$k.pt" seed="$seed"
+        evaluate "$run" best --no-baselines
+      done
+    done
+  done
+}
+
 stage_timing() {
   [ -f "$RUNS/timing.json" ] || .venv/bin/python scripts/coverage_timing.py "$RUNS" 5
 }
 
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(record train eval after explore zero-shot timing)
+[ ${#stages[@]} -eq 0 ] && stages=(record train eval after explore zero-shot timing seeds)
 for stage in "${stages[@]}"; do "stage_$stage"; done

@@ -2,7 +2,7 @@
 # Task allocation in clutter: train, evaluate — docs/results/task_allocation.md.
 #
 #   bash scripts/run_task_allocation_results.sh [STAGE ...]   stages: experts gnn-imitation cnn gnn-ppo hybrid
-#                                                              team eval
+#                                                              team eval wide
 #                                                              (none given: all, in that order)
 #
 # experts:        the experts and baselines at step limits 40, 50 and 60 (the calibration of max_steps).
@@ -17,6 +17,10 @@
 # team:           seed 0's DAgger + PPO policy fine-tuned further with the team's summed reward (320k).
 # eval:           `swarmgnn eval` of every run's best checkpoint on 100 episodes (seed 10000) beside random,
 #                 idle, nearest_task and assignment; zero-shot at 5 and 10 robots with 17 and 33 tasks.
+# wide:           per seed in WIDE_SEEDS (default "0 1 2"): gnn-imitation with a wider policy head (two
+#                 64-unit ReLU layers instead of one of 8 tanh units), 300 Adam steps per DAgger round and
+#                 192k DAgger transitions, then the same PPO fine-tuning (320k, lr 1e-4); each evaluated like
+#                 the others (runs/ta/gnn_dagger_h64_sS, runs/ta/gnn_dagger_ppo_h64_sS).
 # Every run is `swarmgnn train`, resumed where it stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -95,6 +99,19 @@ stage_eval() {
     local run="$RUNS/gnn_dagger_ppo_s$seed"
     evaluate "$run" best_n5 --agents 5 --set task.options.num_tasks=17
     evaluate "$run" best_n10 --agents 10 --set task.options.num_tasks=33
+  done
+}
+
+stage_wide() {
+  local head='model.options.head={hidden: [64, 64], activation: relu, state_std: true, log_std_init: -0.5, min_log_std: -3.0, max_log_std: 0.5}'
+  for seed in ${WIDE_SEEDS:-0 1 2}; do
+    train "$RUNS/gnn_dagger_h64_s$seed" configs/ta_gnn_dagger.yaml seed=$seed "$head" \
+      learner.options.updates_per_round=300 train.total_transitions=192000
+    evaluate "$RUNS/gnn_dagger_h64_s$seed" best
+    train "$RUNS/gnn_dagger_ppo_h64_s$seed" configs/ta_gnn_ippo.yaml seed=$seed "$head" \
+      train.init_from="$RUNS/gnn_dagger_h64_s$seed/checkpoints/best.pt" learner.options.lr=0.0001 \
+      train.total_transitions=320000 train.validate_every=16000
+    evaluate "$RUNS/gnn_dagger_ppo_h64_s$seed" best
   done
 }
 
