@@ -280,6 +280,18 @@ def test_a_run_that_fails_to_build_writes_no_config(tmp_path: Path) -> None:
     assert not RunLayout(tmp_path / "run").config.exists()
 
 
+def test_a_buffer_of_another_version_is_a_one_line_error_that_keeps_the_checkpoint(tmp_path: Path) -> None:
+    """A label buffer whose rows lack an observation the task now gives (a run of another version)."""
+    train(tiny("dagger", total=TOTAL // 2), tmp_path, show_progress=False)
+    data = last(tmp_path)
+    del data["payload"]["learner"]["buffer"]["storage"]["obs/pos"]
+    torch.save(data, RunLayout(tmp_path).last_checkpoint)
+    before = RunLayout(tmp_path).last_checkpoint.read_bytes()
+    with pytest.raises(RunError, match=r"another swarmgnn version.*--force"):
+        train(tiny("dagger"), tmp_path, resume=True, show_progress=False)
+    assert RunLayout(tmp_path).last_checkpoint.read_bytes() == before
+
+
 def test_a_checkpoint_without_env_state_resumes_with_fresh_episodes(tmp_path: Path) -> None:
     """What checkpoints of versions that saved no env state get (they cannot continue exactly)."""
     train(tiny("dqn", total=80), tmp_path, show_progress=False)

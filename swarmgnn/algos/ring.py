@@ -6,6 +6,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from swarmgnn.core.errors import RunError
+
 
 class TensorRing:
     """At most `capacity` rows; each row is one tensor slice per key (`{key: [capacity, ...]}`).
@@ -33,7 +35,11 @@ class TensorRing:
                 for k, v in items.items()
             }
         elif set(items) != set(self.storage):
-            raise ValueError(f"rows with keys {sorted(items)} added to a buffer of {sorted(self.storage)}")
+            # Only a buffer restored from a checkpoint of another version's task gets here.
+            raise RunError(
+                f"the checkpoint's buffer holds rows of {sorted(self.storage)}, the task now gives "
+                f"{sorted(items)}: a run of another swarmgnn version; train it afresh (--force) or with that version"
+            )
         index = (self.position + torch.arange(b, device=self.device)) % self.capacity
         for key, value in items.items():
             self.storage[key][index] = value.to(self.device)
