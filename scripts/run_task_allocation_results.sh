@@ -20,7 +20,8 @@
 # wide:           per seed in WIDE_SEEDS (default "0 1 2"): gnn-imitation with a wider policy head (two
 #                 64-unit ReLU layers instead of one of 8 tanh units), 300 Adam steps per DAgger round and
 #                 192k DAgger transitions, then the same PPO fine-tuning (320k, lr 1e-4); each evaluated like
-#                 the others (runs/ta/gnn_dagger_h64_sS, runs/ta/gnn_dagger_ppo_h64_sS).
+#                 the others (runs/ta/gnn_dagger_h64_sS, runs/ta/gnn_dagger_ppo_h64_sS), the PPO policy also
+#                 zero-shot at 5 and 10 robots.
 # Every run is `swarmgnn train`, resumed where it stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -112,6 +113,8 @@ stage_wide() {
       train.init_from="$RUNS/gnn_dagger_h64_s$seed/checkpoints/best.pt" learner.options.lr=0.0001 \
       train.total_transitions=320000 train.validate_every=16000
     evaluate "$RUNS/gnn_dagger_ppo_h64_s$seed" best
+    evaluate "$RUNS/gnn_dagger_ppo_h64_s$seed" best_n5 --agents 5 --set task.options.num_tasks=17
+    evaluate "$RUNS/gnn_dagger_ppo_h64_s$seed" best_n10 --agents 10 --set task.options.num_tasks=33
   done
 }
 
