@@ -125,8 +125,11 @@ def _palette(scene: Scene, dtype: torch.dtype) -> Tensor:
     return (palette * 255).round_().to(torch.uint8) if dtype == torch.uint8 else palette
 
 
-def _draw_compiled(scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], dtype: torch.dtype):
-    """`_draw` on the CPU by the compiled painter (`raster_kernel`), one layer per call."""
+def _draw_compiled(
+    scene: Scene, env: Tensor, x: Tensor, y: Tensor, pitch: tuple[float, float], dtype: torch.dtype
+) -> Tensor:
+    """`_draw` on the CPU by the compiled painter (`raster_kernel`), one kernel call per layer:
+    `[M, 3, H, W]` `dtype`."""
     m, h, w = env.shape[0], y.shape[1], x.shape[1]
     out = torch.empty(m, 3, h, w, dtype=dtype)
     palette = _palette(scene, dtype)  # [B, 1 + shapes, 3]
