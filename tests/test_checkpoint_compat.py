@@ -31,6 +31,8 @@ def test_old_checkpoint_evaluates_to_recorded_returns(run: str, tmp_path: Path) 
     expected = json.loads((folder / "eval" / "expected.json").read_text())
     got = json.loads((folder / "eval" / "now.json").read_text())
     assert got["sizes"].keys() == expected["sizes"].keys()
+    # rel 1e-4: the float32 episodes round differently from one CPU to another (on an AMD EPYC
+    # min_spacing came out 1e-6 off the recorded value); a change of behaviour moves them by far more.
     for size, per_policy in expected["sizes"].items():
         for key, stats in per_policy["trained"].items():
-            assert got["sizes"][size]["trained"][key]["mean"] == pytest.approx(stats["mean"], rel=1e-6, abs=1e-9), key
+            assert got["sizes"][size]["trained"][key]["mean"] == pytest.approx(stats["mean"], rel=1e-4, abs=1e-6), key
