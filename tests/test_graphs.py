@@ -76,3 +76,39 @@ def test_vmas_task_takes_the_knn_topology_from_its_options():
     graph = env.graph_builder(env.reset(seed=0))
     robot_edges = graph.edge_index[:, graph.node_type[graph.edge_index[0]] == 0]
     assert robot_edges.shape[1] == 3 * 6 * 2  # every robot hears exactly its 2 nearest robots
+
+
+def test_typed_edges_hold_the_offset_times_each_source_feature():
+    g = torch.Generator().manual_seed(3)
+    b, n, n_l = 2, 3, 4
+    obs = {
+        "agent_x": torch.randn(b, n, 4, generator=g),
+        "agent_pos": torch.rand(b, n, 2, generator=g),
+        "landmark_x": torch.randn(b, n_l, 5, generator=g),
+        "landmark_pos": torch.rand(b, n_l, 2, generator=g),
+    }
+    plain = EntityGraphBuilder(4, 5)(obs)
+    builder = EntityGraphBuilder(4, 5, typed_edges=True)
+    typed = builder(obs)
+    f = builder.node_dim
+    assert builder.edge_dim == 3 * (1 + f) == typed.edge_attr.shape[1]
+    assert torch.equal(typed.edge_index, plain.edge_index)
+    assert torch.equal(typed.edge_attr[:, :3], plain.edge_attr)
+    for e in range(typed.num_edges):  # by hand: block d holds edge feature d times every source feature
+        src = int(typed.edge_index[0, e])
+        for d in range(3):
+            block = typed.edge_attr[e, 3 + d * f : 3 + (d + 1) * f]
+            assert torch.allclose(block, plain.edge_attr[e, d] * typed.x[src])
+    # A landmark's block of flags separates it from a robot: a robot source has zeros where the
+    # landmark features sit, so the products of kinds that are absent vanish.
+    robot_edge = int((typed.edge_index[0] % (n + n_l) < n).nonzero()[0])
+    assert torch.count_nonzero(typed.edge_attr[robot_edge, 3 + 4 : 3 + 9]) == 0
+
+
+def test_typed_edges_is_refused_where_the_graph_is_not_an_entity_graph():
+    from swarmgnn.core.errors import ConfigError
+    from swarmgnn.experiment.config import config_from_dict
+
+    for task in ("coverage", "data_distribution", "point_flocking"):
+        with pytest.raises(ConfigError, match="typed_edges"):
+            config_from_dict({"task": {"name": task, "typed_edges": True}})

@@ -31,6 +31,11 @@ class TaskSpec(Config):
     comm_range: float = setting(0.5, "communication radius of the radius topology", gt=0)
     landmark_range: float | None = setting(None, "robots sense landmarks within this range (null: all)", gt=0)
     agent_id_feature: bool = setting(False, "append each robot's index to its features")
+    typed_edges: bool = setting(
+        False,
+        "edge features also hold their product with the source node's features, so messages tell kinds of"
+        " neighbour (robots, tasks, boxes) apart without attention",
+    )
     options: TaskConfig | None = setting(None, "the task's own settings (swarmgnn list TASK)")
 
     def check(self, path: str) -> None:

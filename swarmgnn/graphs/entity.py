@@ -12,7 +12,7 @@ from swarmgnn.core.env import Observation
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.graphs.build import TOPOLOGIES
-from swarmgnn.graphs.features import EDGE_DIM, edge_features
+from swarmgnn.graphs.features import EDGE_DIM, edge_features, source_typed
 from swarmgnn.graphs.knn import knn_edges
 from swarmgnn.graphs.pairs import full_pairs, radius_pairs
 from swarmgnn.graphs.radius import radius_edges_with_stats, use_dense, warn_dropped
@@ -32,7 +32,8 @@ class EntityGraphBuilder:
     `agent_id_feature` is set. Edges: robot -> robot (all pairs for `full`, pairs within
     `comm_range` for `radius`, each robot's `k` nearest robots for `knn`) and landmark -> robot
     (all, or within `landmark_range`). Edge features: source position minus target position,
-    and distance.
+    and distance; with `typed_edges`, those followed by their product with every feature of
+    the source node (`features.source_typed`: `3 + 3 F` per edge).
 
     Radius edges come from `radius.radius_edges` (dense for small teams, the cell list for
     large ones). Ranged landmark -> robot edges are dense (B x N x L distances) while B N L is
@@ -49,6 +50,7 @@ class EntityGraphBuilder:
             `UserWarning` says how many edges were dropped.
         landmark_range: sensing range of landmarks; None means every robot sees every landmark.
         agent_id_feature: append the robot's index to its features (breaks permutation invariance).
+        typed_edges: add the edge features' product with the source's node features.
     """
 
     agent_dim: int
@@ -59,6 +61,7 @@ class EntityGraphBuilder:
     agent_id_feature: bool = False
     k: int = 4
     max_neighbours: int | None = None
+    typed_edges: bool = False
 
     def __post_init__(self) -> None:
         if self.topology not in TOPOLOGIES:
@@ -78,7 +81,7 @@ class EntityGraphBuilder:
 
     @property
     def edge_dim(self) -> int:
-        return EDGE_DIM
+        return EDGE_DIM * (1 + self.node_dim) if self.typed_edges else EDGE_DIM
 
     def __call__(self, obs: Observation) -> GraphBatch:
         agent_x, agent_pos = obs["agent_x"], obs["agent_pos"]
@@ -113,10 +116,14 @@ class EntityGraphBuilder:
             edge_index = _drop_hidden_landmarks(edge_index, visible, n, nodes_per_env)
             complete_team = None
         flat_pos = pos.reshape(b * nodes_per_env, 2)
+        flat_x = x.reshape(b * nodes_per_env, -1)
+        edge_attr = edge_features(flat_pos, edge_index)
+        if self.typed_edges:
+            edge_attr = source_typed(edge_attr, flat_x, edge_index)
         return GraphBatch(
-            x=x.reshape(b * nodes_per_env, -1),
+            x=flat_x,
             edge_index=edge_index,
-            edge_attr=edge_features(flat_pos, edge_index),
+            edge_attr=edge_attr,
             pos=flat_pos,
             batch=batch,
             node_type=node_type,

@@ -31,3 +31,17 @@ def edge_features(pos: Tensor, edge_index: Tensor, vel: Tensor | None = None) ->
     if vel is not None:
         torch.sub(vel.index_select(0, src), vel.index_select(0, dst), out=out[:, d + 1 :])
     return out
+
+
+def source_typed(edge_attr: Tensor, x: Tensor, edge_index: Tensor) -> Tensor:
+    """`edge_attr` followed by its outer product with each edge's source node features:
+    `[E, D] , x [V, F] -> [E, D + D F]`, row e holding `edge_attr[e]` and then
+    `edge_attr[e, d] * x[src_e, f]` for every d, f (d-major).
+
+    With kinds of node marked by flags in `x` (robot, landmark; a task's own kinds), a message
+    that is linear in its edge features (GCN's weight, GAT's and TransformerConv's values) then
+    carries the offset of each kind of neighbour in a block of its own, so a layer can tell
+    tasks from boxes without attention having to learn to separate them first."""
+    src_x = x.index_select(0, edge_index[0])  # [E, F]
+    product = edge_attr.unsqueeze(2) * src_x.unsqueeze(1)  # [E, D, F]
+    return torch.cat([edge_attr, product.reshape(edge_attr.shape[0], -1)], dim=1)

@@ -67,7 +67,12 @@ class CoverageTask(TaskConfig):
             raise ConfigError(f"{path}.map_size", f"needs [height, width], got {list(self.map_size)}")
 
     def check_task(self, spec: Any, path: str) -> None:
-        for key, unset in (("topology", "full"), ("landmark_range", None), ("agent_id_feature", False)):
+        for key, unset in (
+            ("topology", "full"),
+            ("landmark_range", None),
+            ("agent_id_feature", False),
+            ("typed_edges", False),
+        ):
             if getattr(spec, key) != unset:
                 raise ConfigError(
                     f"{path}.{key}", "does not apply to coverage (its graph is the waypoint graph); leave it unset"

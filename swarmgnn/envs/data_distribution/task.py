@@ -64,7 +64,12 @@ class DataDistributionTask(TaskConfig):
             raise ConfigError(f"{path}.power_levels", "needs at least one fraction, or null")
 
     def check_task(self, spec: Any, path: str) -> None:
-        for key, unset in (("topology", "full"), ("landmark_range", None), ("agent_id_feature", False)):
+        for key, unset in (
+            ("topology", "full"),
+            ("landmark_range", None),
+            ("agent_id_feature", False),
+            ("typed_edges", False),
+        ):
             if getattr(spec, key) != unset:
                 raise ConfigError(
                     f"{path}.{key}", "does not apply to data_distribution (its graphs are buffers); leave it unset"

@@ -286,6 +286,8 @@ class PointFlockingTask(TaskConfig):
             raise ConfigError(f"{path}.landmark_range", "point_flocking has no landmarks; allowed: null")
         if spec.agent_id_feature:
             raise ConfigError(f"{path}.agent_id_feature", "point_flocking has no robot-index feature; allowed: false")
+        if spec.typed_edges:
+            raise ConfigError(f"{path}.typed_edges", "point_flocking's robots are of one kind; allowed: false")
         if spec.n_agents < 3:
             raise ConfigError(
                 f"{path}.n_agents", f"needs >= 3 robots (each starts with 2 neighbours), got {spec.n_agents}"

@@ -36,7 +36,7 @@ class VmasTeamEnv:
     Args:
         scenario: a swarm scenario instance (fresh; VMAS builds its world).
         num_envs: B. n_agents: N.
-        topology, comm_range, landmark_range, agent_id_feature: graph settings
+        topology, comm_range, landmark_range, agent_id_feature, typed_edges: graph settings
             (see `EntityGraphBuilder`); `knn_k` is k of the "knn" topology and
             `max_neighbours` caps each robot's robot neighbours (set them under
             `task.options` in a config).
@@ -63,6 +63,7 @@ class VmasTeamEnv:
         comm_range: float = 0.5,
         landmark_range: float | None = None,
         agent_id_feature: bool = False,
+        typed_edges: bool = False,
         knn_k: int = 4,
         max_neighbours: int | None = None,
         scenario_kwargs: Mapping[str, object] | None = None,
@@ -101,6 +102,7 @@ class VmasTeamEnv:
             comm_range=comm_range,
             landmark_range=landmark_range,
             agent_id_feature=agent_id_feature,
+            typed_edges=typed_edges,
             k=knn_k,
             max_neighbours=max_neighbours,
         )

@@ -60,6 +60,7 @@ class VmasGraphSettings(TaskConfig):
             comm_range=spec.comm_range,
             landmark_range=spec.landmark_range,
             agent_id_feature=spec.agent_id_feature,
+            typed_edges=spec.typed_edges,
             knn_k=self.knn_k,
             max_neighbours=self.max_neighbours,
             scenario_kwargs=self.scenario_kwargs(),
