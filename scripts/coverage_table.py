@@ -1,6 +1,7 @@
 """The tables and the plot of docs/results/coverage.md from the runs' evaluations.
 
     .venv/bin/python scripts/coverage_table.py [runs/coverage] [docs/results]
+    .venv/bin/python scripts/coverage_table.py --seeds [runs/coverage]   # the training-seeds table alone
 
 Reads RUN/eval/{best,vrp_ortools,vrp_pyvrp}.json of runs/coverage/bc_{mlp,linear}_K<K> (100 episodes,
 seed 10000, the same episodes for every policy), runs/coverage/timing.json (scripts/coverage_timing.py),
@@ -17,6 +18,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from swarmgnn.experiment.stats import mean_ci  # noqa: E402
 
 KS = (3, 5, 9, 13, 19)
 COLUMNS = (  # (label, run core, eval file, policy key)
@@ -162,10 +165,12 @@ def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | N
     plt.close(fig)
 
 
-def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1)) -> str:
-    """GN-MLP and GN-Linear per training seed (seed 0: bc_<core>_K<K>, seed S: bc_<core>_K<K>_s<S>)."""
+def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
+    """GN-MLP and GN-Linear per training seed (seed 0: bc_<core>_K<K>, seed S: bc_<core>_K<K>_s<S>),
+    with the mean over the seeds and its 95% t-interval; rows only for the K that have a run."""
     head = [f"{core} seed {seed}" for core in ("GN-MLP", "GN-Linear") for seed in seeds]
-    lines = ["| K | " + " | ".join(head) + " | GN-MLP mean | GN-Linear mean |", "|---" * (len(head) + 3) + "|"]
+    head += ["GN-MLP over seeds", "GN-Linear over seeds"]
+    lines = ["| K | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
     for k in KS:
         cells, means = [], []
         for core in ("mlp", "linear"):
@@ -175,9 +180,20 @@ def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1)) -> str:
                 cells.append(_cell(stats))
                 if stats:
                     values.append(stats["team_return"]["mean"])
-            means.append(f"{sum(values) / len(values):.1f}" if len(values) == len(seeds) else "-")
-        lines.append(f"| {k} | " + " | ".join(cells + means) + " |")
+            means.append(_over_seeds(values))
+        if any(cell != "-" for cell in cells):
+            lines.append(f"| {k} | " + " | ".join(cells + means) + " |")
     return "\n".join(lines)
+
+
+def _over_seeds(values: list[float]) -> str:
+    """`mean ± 95% t-interval (n seeds)` of per-seed means; the mean alone for one seed."""
+    if not values:
+        return "-"
+    stats = mean_ci(values)
+    if stats["n"] == 1:
+        return f"{stats['mean']:.1f} (1 seed)"
+    return f"{stats['mean']:.1f} ± {stats['ci95']:.1f} ({stats['n']} seeds)"
 
 
 def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
@@ -196,6 +212,9 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--seeds"]:  # the training-seeds table alone (writes no plot)
+        print(seeds_table(Path(sys.argv[2] if len(sys.argv) > 2 else "runs/coverage")))
+        return
     root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/coverage")
     docs = Path(sys.argv[2] if len(sys.argv) > 2 else "docs/results")
     rewards_md, rewards = reward_table(root)
