@@ -2,7 +2,7 @@
 # Task allocation in clutter: train, evaluate — docs/results/task_allocation.md.
 #
 #   bash scripts/run_task_allocation_results.sh [STAGE ...]   stages: experts gnn-imitation cnn gnn-ppo hybrid
-#                                                              team eval wide
+#                                                              team eval wide sensed
 #                                                              (none given: all, in that order)
 #
 # experts:        the experts and baselines at step limits 40, 50 and 60 (the calibration of max_steps).
@@ -22,6 +22,11 @@
 #                 192k DAgger transitions, then the same PPO fine-tuning (320k, lr 1e-4); each evaluated like
 #                 the others (runs/ta/gnn_dagger_h64_sS, runs/ta/gnn_dagger_ppo_h64_sS), the PPO policy also
 #                 zero-shot at 5 and 10 robots.
+# sensed:         per seed in SENSED_SEEDS (default "0 1 2"): the base GNN by IPPO from scratch (320k) on the
+#                 graph with typed edges (task.typed_edges: each kind of neighbour's offset in its own block of
+#                 the edge features) and tasks and boxes sensed within 0.5 (task.landmark_range, the reach of
+#                 the CNN's 1.0-wide crop); evaluated like the others, and zero-shot at 5 and 10 robots
+#                 (runs/ta/gnn_ippo_sensed_sS).
 # Every run is `swarmgnn train`, resumed where it stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -118,6 +123,17 @@ stage_wide() {
   done
 }
 
+stage_sensed() {
+  for seed in ${SENSED_SEEDS:-0 1 2}; do
+    local run="$RUNS/gnn_ippo_sensed_s$seed"
+    train "$run" configs/ta_gnn_ippo.yaml seed=$seed train.total_transitions=320000 train.validate_every=16000 \
+      task.typed_edges=true task.landmark_range=0.5
+    evaluate "$run" best
+    evaluate "$run" best_n5 --agents 5 --set task.options.num_tasks=17
+    evaluate "$run" best_n10 --agents 10 --set task.options.num_tasks=33
+  done
+}
+
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(experts gnn-imitation cnn gnn-ppo hybrid team eval)
+[ ${#stages[@]} -eq 0 ] && stages=(experts gnn-imitation cnn gnn-ppo hybrid team eval wide sensed)
 for stage in "${stages[@]}"; do "stage_$stage"; done

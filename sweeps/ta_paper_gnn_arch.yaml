@@ -1,11 +1,16 @@
 # Task allocation, the CNN-vs-GNN paper's comparison: TransformerConv stacks of the paper's 4 widths, with and without the 2-layer MLP head (8 hidden).
 # Base: configs/ta_gnn_ippo.yaml (3 robots, 10 tasks, 10 boxes, 50 steps); 320000 transitions per trial, 2 seeds;
 # every finished trial evaluated on 100 episodes beside random, idle, nearest_task and assignment.
+# The graph of the GNN that learns from scratch (docs/results/task_allocation.md, stage sensed): typed
+# edges, tasks and boxes sensed within 0.5; validated every 16k transitions for the best checkpoint.
 #   swarmgnn sweep sweeps/ta_paper_gnn_arch.yaml --workers 2      # -> runs/sweeps/ta_paper_gnn_arch/
 name: ta_paper_gnn_arch
 base: ../configs/ta_gnn_ippo.yaml
 overrides:
   train.total_transitions: 320000
+  train.validate_every: 16000
+  task.typed_edges: true
+  task.landmark_range: 0.5
 grid:
   model.options.actor.hidden: [[32, 32, 32], [32, 16, 8], [16, 16, 16], [8, 8, 8]]
   model.options.head.hidden: [[], [8]]
