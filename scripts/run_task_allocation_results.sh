@@ -10,7 +10,8 @@
 #                 DAgger (configs/ta_gnn_dagger.yaml, 96k transitions), then PPO fine-tuning from its best
 #                 checkpoint (configs/ta_gnn_ippo.yaml, lr 1e-4, 320k transitions). Run folders
 #                 runs/ta/gnn_dagger_sS and runs/ta/gnn_dagger_ppo_sS; the three seeds can run side by side.
-# cnn:            the base CNN policy by MAPPO from scratch (configs/ta_cnn_mappo.yaml, 96k transitions).
+# cnn:            the base CNN policy by MAPPO from scratch (configs/ta_cnn_mappo.yaml, 96k transitions), per seed
+#                 in CNN_SEEDS (default "0").
 # gnn-ppo:        the base GNN policy by IPPO from scratch (configs/ta_gnn_ippo.yaml, 320k transitions, then
 #                 resumed to 640k).
 # hybrid:         the hybrid CNN + GNN policy by DAgger (configs/ta_hybrid_dagger.yaml, 96k transitions).
@@ -70,8 +71,12 @@ stage_gnn-imitation() {
   done
 }
 
-stage_cnn() {
-  train "$RUNS/cnn_mappo_s0" configs/ta_cnn_mappo.yaml train.total_transitions=96000 train.validate_every=16000
+stage_cnn() {  # seeds CNN_SEEDS (default "0"), each evaluated like the others
+  for seed in ${CNN_SEEDS:-0}; do
+    train "$RUNS/cnn_mappo_s$seed" configs/ta_cnn_mappo.yaml seed=$seed train.total_transitions=96000 \
+      train.validate_every=16000
+    evaluate "$RUNS/cnn_mappo_s$seed" best
+  done
 }
 
 stage_gnn-ppo() {  # 320k, then continued to 640k
@@ -97,7 +102,7 @@ stage_team() {
 }
 
 stage_eval() {
-  for run in "$RUNS"/gnn_dagger_s? "$RUNS"/gnn_dagger_ppo_s? "$RUNS"/cnn_mappo_s0 "$RUNS"/gnn_ippo_s0 \
+  for run in "$RUNS"/gnn_dagger_s? "$RUNS"/gnn_dagger_ppo_s? "$RUNS"/cnn_mappo_s? "$RUNS"/gnn_ippo_s0 \
     "$RUNS"/hybrid_dagger_s0 "$RUNS"/gnn_dagger_ppo_team_s0; do
     [ -d "$run" ] && evaluate "$run" best
   done

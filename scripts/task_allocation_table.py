@@ -21,6 +21,7 @@ GROUPS = (  # (label, how trained, run folder prefix)
     ("GNN 64-64 head, DAgger", "imitating the assignment expert, 192k, 300 Adam steps per round", "gnn_dagger_h64_s"),
     ("GNN 64-64 head, DAgger + PPO", "DAgger (192k), then IPPO fine-tuning (lr 1e-4, 320k)", "gnn_dagger_ppo_h64_s"),
     ("GNN, IPPO", "from scratch, 320k", "gnn_ippo_s"),
+    ("GNN, IPPO, typed edges, sensed within 0.5", "from scratch, 320k", "gnn_ippo_sensed_s"),
     ("CNN, MAPPO", "from scratch, 96k", "cnn_mappo_s"),
     ("hybrid CNN + GNN, DAgger", "imitating the assignment expert, 96k", "hybrid_dagger_s"),
     (
