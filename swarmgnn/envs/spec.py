@@ -19,6 +19,16 @@ MAX_ROBOTS = 50_000_000
 MAX_SIZE = 1_000_000  # cap of num_envs and of n_agents alone
 
 
+# The robot-graph settings and their defaults: tasks that build a graph of their own (coverage's
+# waypoints, data distribution's buffers) refuse any other value (`refuse_entity_graph_settings`).
+ENTITY_GRAPH_DEFAULTS = (
+    ("topology", "full"),
+    ("landmark_range", None),
+    ("agent_id_feature", False),
+    ("typed_edges", False),
+)
+
+
 @dataclass
 class TaskSpec(Config):
     """Which task, how many robots and environments, the communication graph, and the task's own options."""
@@ -89,3 +99,11 @@ def split_task_kwargs(kwargs: Mapping[str, Any]) -> tuple[dict[str, Any], dict[s
     """Flat keyword arguments -> (the common `TaskSpec` settings, the task's options)."""
     common = {f.name for f in dataclasses.fields(TaskSpec)} - {"name", "options"}
     return {k: v for k, v in kwargs.items() if k in common}, {k: v for k, v in kwargs.items() if k not in common}
+
+
+def refuse_entity_graph_settings(spec: TaskSpec, path: str, task: str) -> None:
+    """A one-line `ConfigError` naming the first robot-graph setting of `spec` that is not at its
+    default; `task` says which task and why (e.g. "coverage (its graph is the waypoint graph)")."""
+    for key, unset in ENTITY_GRAPH_DEFAULTS:
+        if getattr(spec, key) != unset:
+            raise ConfigError(f"{path}.{key}", f"does not apply to {task}; leave it unset")

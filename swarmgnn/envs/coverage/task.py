@@ -16,6 +16,7 @@ from swarmgnn.envs.coverage.env import PLAN_TARGETS, CoverageEnv
 from swarmgnn.envs.coverage.graph import WindowPool
 from swarmgnn.envs.coverage.maps import city_roads, load_map, random_obstacles
 from swarmgnn.envs.coverage.waypoints import WaypointGraph, lattice_graph, sample_window, waypoint_graph
+from swarmgnn.envs.spec import refuse_entity_graph_settings
 
 GENERATED_MAPS = ("random_obstacles", "city_roads", "lattice")
 
@@ -67,16 +68,7 @@ class CoverageTask(TaskConfig):
             raise ConfigError(f"{path}.map_size", f"needs [height, width], got {list(self.map_size)}")
 
     def check_task(self, spec: Any, path: str) -> None:
-        for key, unset in (
-            ("topology", "full"),
-            ("landmark_range", None),
-            ("agent_id_feature", False),
-            ("typed_edges", False),
-        ):
-            if getattr(spec, key) != unset:
-                raise ConfigError(
-                    f"{path}.{key}", "does not apply to coverage (its graph is the waypoint graph); leave it unset"
-                )
+        refuse_entity_graph_settings(spec, path, "coverage (its graph is the waypoint graph)")
         cell = self.resolved_cell_size()
         if self.exploration and self.sense_range < cell:
             raise ConfigError(

@@ -10,6 +10,7 @@ from swarmgnn.core.config import setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.envs.data_distribution.env import FLOCKING_SOURCES, MOBILITY, PROTOCOLS, REWARDS, DataDistributionEnv
 from swarmgnn.envs.data_distribution.radio import Radio
+from swarmgnn.envs.spec import refuse_entity_graph_settings
 
 # Every robot holds an entry per teammate: B x N^2 entries of 7 float32 (5.6 GB at this bound).
 MAX_BUFFER_ENTRIES = 200_000_000
@@ -64,16 +65,7 @@ class DataDistributionTask(TaskConfig):
             raise ConfigError(f"{path}.power_levels", "needs at least one fraction, or null")
 
     def check_task(self, spec: Any, path: str) -> None:
-        for key, unset in (
-            ("topology", "full"),
-            ("landmark_range", None),
-            ("agent_id_feature", False),
-            ("typed_edges", False),
-        ):
-            if getattr(spec, key) != unset:
-                raise ConfigError(
-                    f"{path}.{key}", "does not apply to data_distribution (its graphs are buffers); leave it unset"
-                )
+        refuse_entity_graph_settings(spec, path, "data_distribution (its graphs are buffers)")
         if spec.n_agents < 2:
             raise ConfigError(f"{path}.n_agents", f"needs at least 2 robots, got {spec.n_agents}")
         entries = spec.num_envs * spec.n_agents**2
