@@ -48,10 +48,13 @@ def _load(run: Path, name: str) -> dict | None:
 
 
 def _over_seeds(values: list[float]) -> str:
+    """One seed: its value; two: the mean (each seed's); more: mean ± 95% t-interval (each seed's)."""
     if len(values) == 1:
         return f"{values[0]:.2f}"
     stats = mean_ci(values)
     seeds = ", ".join(f"{v:.2f}" for v in values)
+    if len(values) == 2:  # a t-interval on one degree of freedom is 12.7 standard errors wide
+        return f"{stats['mean']:.2f} ({seeds})"
     return f"{stats['mean']:.2f} ± {stats['ci95']:.2f} ({seeds})"
 
 
