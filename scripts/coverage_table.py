@@ -19,7 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from swarmgnn.experiment.stats import mean_ci  # noqa: E402
+from swarmgnn.report.tables import over_seeds  # noqa: E402
 
 KS = (3, 5, 9, 13, 19)
 COLUMNS = (  # (label, run core, eval file, policy key)
@@ -180,20 +180,10 @@ def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
                 cells.append(_cell(stats))
                 if stats:
                     values.append(stats["team_return"]["mean"])
-            means.append(_over_seeds(values))
+            means.append(over_seeds(values, places=1, each=False))
         if any(cell != "-" for cell in cells):
             lines.append(f"| {k} | " + " | ".join(cells + means) + " |")
     return "\n".join(lines)
-
-
-def _over_seeds(values: list[float]) -> str:
-    """`mean ± 95% t-interval (n seeds)` of per-seed means; the mean alone for one seed."""
-    if not values:
-        return "-"
-    stats = mean_ci(values)
-    if stats["n"] == 1:
-        return f"{stats['mean']:.1f} (1 seed)"
-    return f"{stats['mean']:.1f} ± {stats['ci95']:.1f} ({stats['n']} seeds)"
 
 
 def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:

@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from swarmgnn.experiment.stats import mean_ci
+from swarmgnn.report.tables import over_seeds
 
 GROUPS = (  # (label, how trained, run folder prefix)
     ("GNN, DAgger", "imitating the assignment expert, 96k transitions", "gnn_dagger_s"),
@@ -47,17 +47,6 @@ def _load(run: Path, name: str) -> dict | None:
     return next(iter(sizes.values()))
 
 
-def _over_seeds(values: list[float]) -> str:
-    """One seed: its value; two: the mean (each seed's); more: mean ± 95% t-interval (each seed's)."""
-    if len(values) == 1:
-        return f"{values[0]:.2f}"
-    stats = mean_ci(values)
-    seeds = ", ".join(f"{v:.2f}" for v in values)
-    if len(values) == 2:  # a t-interval on one degree of freedom is 12.7 standard errors wide
-        return f"{stats['mean']:.2f} ({seeds})"
-    return f"{stats['mean']:.2f} ± {stats['ci95']:.2f} ({seeds})"
-
-
 def table(root: Path, name: str) -> tuple[str, dict | None]:
     """The learned policies' rows for evaluation `name`, and one evaluation's baselines."""
     header = "| policy | how trained | seeds | " + " | ".join(label for label, _ in METRICS) + " |"
@@ -68,7 +57,7 @@ def table(root: Path, name: str) -> tuple[str, dict | None]:
         if not evals:
             continue
         baselines = baselines or evals[0]
-        cells = [_over_seeds([e["trained"][key]["mean"] for e in evals]) for _, key in METRICS]
+        cells = [over_seeds([e["trained"][key]["mean"] for e in evals]) for _, key in METRICS]
         lines.append(f"| {label} | {how} | {len(evals)} | " + " | ".join(cells) + " |")
     return "\n".join(lines), baselines
 

@@ -276,3 +276,14 @@ def test_normalized_return_names_the_tasks_normalizing_expert() -> None:
     assert _normalizing_expert("data_distribution") == "mst"
     assert _normalizing_expert("coverage") == "coverage_greedy"
     assert _normalizing_expert("no_such_task") == "goal_seeking"
+
+
+def test_over_seeds_formats_one_two_and_more_seeds():
+    from swarmgnn.report.tables import over_seeds
+
+    assert over_seeds([]) == "-"
+    assert over_seeds([2.0]) == "2.00"
+    assert over_seeds([2.0, 3.0]) == "2.50 (2.00, 3.00)"  # no interval on one degree of freedom
+    # mean 2, std 1, t(0.975, 2) = 4.303: half-width 4.303 / sqrt(3) = 2.48
+    assert over_seeds([1.0, 2.0, 3.0], places=1, each=False) == "2.0 ± 2.5"
+    assert over_seeds([1.0, 2.0, 3.0], places=1) == "2.0 ± 2.5 (1.0, 2.0, 3.0)"

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from swarmgnn.experiment import stats as seed_stats
 from swarmgnn.report.collect import TRAINED, EvalResult, RunData, flat_config
 
 SIGNIFICANT = 3  # digits shown of a mean (its CI with as many decimals)
@@ -53,6 +54,23 @@ def mean_ci(stats: dict[str, float]) -> str:
         return "-"
     places = decimals(max(abs(mean), abs(ci) if math.isfinite(ci) else 0.0))
     return f"{mean:.{places}f} ± {ci:.{places}f}"
+
+
+def over_seeds(values: list[float], places: int = 2, each: bool = True) -> str:
+    """One metric over training seeds: a single value; for two, the mean; for more, mean ± the 95%
+    t-interval (on one degree of freedom it is 12.7 standard errors wide, so two seeds get none);
+    with `each`, every seed's value follows in brackets. `-` for no values."""
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return f"{values[0]:.{places}f}"
+    stats = seed_stats.mean_ci(values)
+    cell = f"{stats['mean']:.{places}f}"
+    if len(values) > 2:
+        cell += f" ± {stats['ci95']:.{places}f}"
+    if each:
+        cell += " (" + ", ".join(f"{v:.{places}f}" for v in values) + ")"
+    return cell
 
 
 def eval_table(result: EvalResult) -> Table:
