@@ -103,6 +103,23 @@ def actor_critic_config(options: Mapping[str, Any] | ActorCriticConfig | None) -
     return parse_config(ActorCriticConfig, options, "model.options")
 
 
+def backbone_outputs(backbone: nn.Module, graph: GraphBatch, nodes: Tensor) -> Tensor:
+    """The backbone's node outputs `[V, H]`, exact at least at `nodes [M]` (repeats allowed).
+
+    A backbone with `forward_at(graph, nodes)` (the Graph Network) computes only what those nodes'
+    outputs need, and the other rows are zero (unless `nodes` are all the nodes); any other backbone
+    computes every node.
+    """
+    forward_at = getattr(backbone, "forward_at", None)
+    if forward_at is None:
+        return backbone(graph)
+    nodes = torch.unique(nodes)  # distinct rows: index_copy's gradient then reaches each row once
+    if nodes.numel() == graph.num_nodes:  # every node is read (data distribution): no field to cut
+        return backbone(graph)
+    rows = forward_at(graph, nodes)
+    return rows.new_zeros(graph.num_nodes, rows.shape[-1]).index_copy(0, nodes, rows)
+
+
 def robot_rows(node_h: Tensor, agent_index: Tensor) -> Tensor:
     """`node_h[agent_index]`: the robots' rows `[B, N, H]` of node features `[V, H]`.
 
@@ -159,7 +176,7 @@ class ActorCritic(nn.Module):
 
     # --- actor ------------------------------------------------------------------------
     def _actor(self, graph: GraphBatch) -> tuple[Distribution, Tensor]:
-        node_h = self.actor_backbone(graph)
+        node_h = backbone_outputs(self.actor_backbone, graph, self.head.read_nodes(graph))
         return self.head(robot_rows(node_h, graph.agent_index), graph, node_h), node_h
 
     def distribution(self, graph: GraphBatch) -> Distribution:
@@ -174,9 +191,11 @@ class ActorCritic(nn.Module):
     # --- critic -----------------------------------------------------------------------
     def _value_from(self, graph: GraphBatch, actor_node_h: Tensor | None) -> Tensor:
         if self.critic_backbone is not None:
-            node_h = self.critic_backbone(graph)
+            node_h = backbone_outputs(self.critic_backbone, graph, graph.agent_index.reshape(-1))
+        elif actor_node_h is not None:
+            node_h = actor_node_h  # the head's read nodes include the robots
         else:
-            node_h = actor_node_h if actor_node_h is not None else self.actor_backbone(graph)
+            node_h = backbone_outputs(self.actor_backbone, graph, graph.agent_index.reshape(-1))
         h = robot_rows(node_h, graph.agent_index)  # [B, N, H]
         value = self.value_head(h)
         if self.team_value:

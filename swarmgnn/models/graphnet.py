@@ -12,6 +12,7 @@ from torch_geometric.utils import scatter
 from swarmgnn.core.components import BackboneConfig
 from swarmgnn.core.config import setting
 from swarmgnn.core.graph import GraphBatch
+from swarmgnn.graphs.receptive import receptive_field
 from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 CORES = ("mlp", "linear")
@@ -99,23 +100,61 @@ class GraphNet(nn.Module):
     def forward_with_edges(self, graph: GraphBatch) -> tuple[Tensor, Tensor]:
         """`(node_out [V, out_dim], edge_latent [E, latent])` after K core steps."""
         src, dst = graph.edge_index
-        num_nodes = graph.num_nodes
         h = self.node_encoder(graph.x)
-        if self.config.core == "mlp":
-            if self.edge_encoder is not None:
-                e = self.edge_encoder(graph.edge_attr)
-            else:
-                e = h.new_zeros(src.numel(), self.config.latent)
+        e = self._encode_edges(graph.edge_attr, h)
         decoded = [self.decoder(h)]
         for _ in range(self.config.steps):
-            h_src = h.index_select(0, src)
-            if self.config.core == "mlp":
-                e = self.edge_update(torch.cat([e, h_src, h.index_select(0, dst)], dim=-1))
-            else:
-                e = h_src
-            aggregated = scatter(e, dst, dim=0, dim_size=num_nodes, reduce=self._reduce)
-            h = self.node_update(torch.cat([h, aggregated], dim=-1))
+            e, h = self._core(e, h, src, dst, graph.num_nodes)
             decoded.append(self.decoder(h))
         if self.config.core == "linear":
             e = h.index_select(0, src)
         return self.output(torch.cat(decoded, dim=-1)), e
+
+    def forward_at(self, graph: GraphBatch, nodes: Tensor) -> Tensor:
+        """`[T, out_dim]`: `forward(graph)[nodes]` for node ids `nodes [T]`, computing only their
+        receptive field: step k updates only the nodes within K - k hops of `nodes` and the edges
+        into them (`graphs.receptive`), and only the outputs at `nodes` are decoded. The same
+        values as `forward` to float rounding."""
+        steps = self.config.steps
+        field = receptive_field(graph.edge_index, graph.num_nodes, nodes, steps)
+        src, dst = field.edge_index
+        h = self.node_encoder(graph.x.index_select(0, field.node_order))
+        e = self._encode_edges(graph.edge_attr.index_select(0, field.edge_order), h)
+        outputs = field.node_counts[steps]
+        decoded = [self.decoder(h[:outputs])]
+        for k in range(1, steps + 1):
+            edges = field.edge_counts[k]
+            e, h = self._core(e[:edges], h, src[:edges], dst[:edges], field.node_counts[k])
+            decoded.append(self.decoder(h[:outputs]))
+        return self.output(torch.cat(decoded, dim=-1)).index_select(0, field.target_rows)
+
+    def _encode_edges(self, edge_attr: Tensor, h: Tensor) -> Tensor:
+        """Initial edge latents `[E, latent]` (GN-MLP; GN-Linear has none: an empty `[E, 0]`)."""
+        if self.config.core != "mlp":
+            return edge_attr[:, :0]
+        if self.edge_encoder is not None:
+            return self.edge_encoder(edge_attr)
+        return h.new_zeros(edge_attr.shape[0], self.config.latent)
+
+    def _core(self, e: Tensor, h: Tensor, src: Tensor, dst: Tensor, num_nodes: int) -> tuple[Tensor, Tensor]:
+        """One core step over edges `src, dst [E]` into the first `num_nodes` nodes of `h [V, latent]`:
+        `(e' [E, latent], h' [num_nodes, latent])`."""
+        if self.config.core == "mlp":
+            e = self._edge_update(e, h, src, dst)
+        else:
+            e = h.index_select(0, src)
+        aggregated = scatter(e, dst, dim=0, dim_size=num_nodes, reduce=self._reduce)
+        return e, self.node_update(torch.cat([h[:num_nodes], aggregated], dim=-1))
+
+    def _edge_update(self, e: Tensor, h: Tensor, src: Tensor, dst: Tensor) -> Tensor:
+        """`edge_update([e, h[src], h[dst]])` with its first layer `W [e, h_s, h_d] + b` computed as
+        `W_e e + (W_s h)[src] + (W_d h)[dst] + b`: the sender and receiver parts are projected once
+        per node, not once per edge, and no `[E, 3 * latent]` input is built (same function, other
+        rounding)."""
+        first = self.edge_update[0]
+        latent = self.config.latent
+        w = first.weight
+        z = torch.addmm(first.bias, e, w[:, :latent].t())
+        z += (h @ w[:, latent : 2 * latent].t()).index_select(0, src)
+        z += (h @ w[:, 2 * latent :].t()).index_select(0, dst)
+        return self.edge_update[1:](z)

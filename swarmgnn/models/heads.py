@@ -203,6 +203,10 @@ class ActionHead(nn.Module):
 
     needs_graph = False
 
+    def read_nodes(self, graph: GraphBatch) -> Tensor:
+        """`[M]` ids of the nodes whose backbone outputs this head reads: the robots' here."""
+        return graph.agent_index.reshape(-1)
+
     def mode(self, dist: Distribution) -> Tensor:
         """The deterministic action of `dist`."""
         return dist.mode
@@ -330,6 +334,13 @@ class EdgeChoiceHead(ActionHead):
         self.edge_dim = edge_dim
         self.trunk, width = _trunk(2 * in_dim + edge_dim, config)
         self.out = nn.Linear(width, 1)
+
+    def read_nodes(self, graph: GraphBatch) -> Tensor:
+        """The robots and both ends of every candidate edge."""
+        if graph.candidate is None:
+            return super().read_nodes(graph)
+        ends = graph.edge_index[:, graph.candidate].reshape(-1)
+        return torch.cat([graph.agent_index.reshape(-1), ends])
 
     def forward(self, h: Tensor, graph: GraphBatch | None = None, node_h: Tensor | None = None) -> Distribution:
         if graph is None or node_h is None:
