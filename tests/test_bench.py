@@ -30,7 +30,15 @@ TINY = {
     "flocking": {"seconds": 0.05, "rollout_sizes": ((2, 10),), "aggregation_sizes": (50,), "expert_sizes": ((2, 10),)},
     "render": {"sizes": (2,), "seconds": 0.05},
     "task_allocation": {"sizes": (2,), "seconds": 0.05},
-    "coverage": {"sizes": (2,), "seconds": 0.02, "depths": (3,), "horizons": (5,), "full_map_vrp_steps": 0},
+    "coverage": {
+        "sizes": (2,),
+        "seconds": 0.02,
+        "depths": (3,),
+        "horizons": (5,),
+        "full_map_vrp_steps": 0,
+        "episode_envs": 2,
+        "window_expert_steps": 2,
+    },
     "data_distribution": {"sizes": (5,), "num_envs": 2, "seconds": 0.02},
 }
 PLOTS = {"graphs", "models", "coverage", "data_distribution"}

@@ -81,6 +81,19 @@ ROW_KEYS = {
         "faster_than_vrp_ortools",
         "faster_than_vrp_pyvrp",
     },
+    "episodes": {
+        "model",
+        "K",
+        "num_envs",
+        "n_robots",
+        "max_steps",
+        "nodes_per_env",
+        "ms_per_episode",
+        "whole_graph_ms_per_episode",
+        "vs_whole_graph",
+        "faster_than_vrp_ortools",
+        "faster_than_vrp_pyvrp",
+    },
     "experts": {
         "expert",
         "setting",
@@ -117,6 +130,13 @@ def test_quick_bench_writes_the_tables_and_ratios(tmp_path, capsys):
     policy = results["policy"][0]
     assert policy["n_robots"] == 100 and policy["nodes"] == 5_659 + 100
     assert policy["faster_than_vrp_ortools"] is None  # --quick runs no VRP expert on the full map
+    episodes = {(r["model"], r["K"]): r for r in results["episodes"]}
+    assert list(episodes) == [(r["model"], r["K"]) for r in results["policy"]]
+    assert all(r["num_envs"] == 8 and r["max_steps"] == 50 and 200 <= r["nodes_per_env"] for r in episodes.values())
+    ortools_ms = next(r["ms_per_env_step"] for r in results["experts"] if r["expert"] == "vrp_ortools")
+    at_5 = episodes[("GN-MLP", 5)]
+    assert at_5["faster_than_vrp_ortools"] == pytest.approx(ortools_ms * 50 / at_5["ms_per_episode"])
+    assert episodes[("GN-MLP", 3)]["faster_than_vrp_ortools"] is None  # no expert measured at horizon 3
     settings = [(r["expert"], r["setting"], r["horizon"]) for r in results["experts"]]
     assert settings == [
         ("coverage_greedy", "windows", 5),
@@ -131,7 +151,8 @@ def test_quick_bench_writes_the_tables_and_ratios(tmp_path, capsys):
     assert page.startswith("# `swarmgnn bench coverage`") and "| GN-Linear | 5 |" in page and "not run" in page
 
 
-def test_bad_bench_options_are_one_line_errors(capsys):
-    assert main(["bench", "coverage", "--full-map-vrp-steps", "-1"]) == 2
+@pytest.mark.parametrize("option", ["--full-map-vrp-steps=-1", "--episode-envs=0"])
+def test_bad_bench_options_are_one_line_errors(capsys, option):
+    assert main(["bench", "coverage", option]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: --full-map-vrp-steps: ") and err.count("\n") == 1
+    assert err.startswith(f"error: {option.split('=')[0]}: ") and err.count("\n") == 1

@@ -268,6 +268,12 @@ def coverage(
             help=f"steps of the VRP experts on the full map, 0: none ({_default('coverage', 'full_map_vrp_steps')})"
         ),
     ] = None,
+    episode_envs: Annotated[
+        int | None,
+        typer.Option(
+            help=f"windows stepped together in the per-episode table ({_default('coverage', 'episode_envs')})"
+        ),
+    ] = None,
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
 ) -> None:
     """coverage: env steps/s (with and without graphs), GN policy latency on the 100-robot map, expert time per step."""
@@ -283,6 +289,7 @@ def coverage(
             depths=_ints(depths, "--depths"),
             horizons=_ints(horizons, "--horizons"),
             full_map_vrp_steps=full_map_vrp_steps,
+            episode_envs=_at_least_one(episode_envs, "--episode-envs"),
         )
         _at_least_one(threads, "--threads")
     except SwarmgnnError as err:
@@ -293,6 +300,7 @@ def coverage(
         "depths": depths,
         "horizons": horizons,
         "full_map_vrp_steps": full_map_vrp_steps,
+        "episode_envs": episode_envs,
         "threads": threads,
     }
     _run("coverage", quick, out, given, threads=threads, **opts)

@@ -12,8 +12,17 @@ Three tables, each with ratios against a reference measured in the same process:
   deterministic=True)` on a built graph; `ms_per_step`: the graph build plus that, one control
   step of the whole team. Ratios: each expert's ms per step on the same map over the policy's
   ("the policy is X times faster").
+- episodes: the same GN policies, untrained, in `episode_envs` windows of 4 robots stepped together
+  (the setting of `swarmgnn eval`) for one episode of `max_steps` steps: env step, graph build
+  and act; ms per episode is that episode's wall time over the B environments. The act runs the
+  backbone on the head's receptive field (`GraphNet.forward_at`, what `net.act` does) and, as the
+  reference, on the whole graph. Ratios: whole graph over receptive field, and the VRP experts' ms
+  per episode (ms per env-step in the windows x `max_steps`, at horizon K where measured) over the
+  policy's.
 - experts: `coverage_greedy`, `vrp_ortools` and `vrp_pyvrp` acting in `TEAM_ENVS` windows with
-  `TEAM_ROBOTS` robots at each planning horizon, and on the 100-robot map at `FULL_MAP_HORIZON`
+  `TEAM_ROBOTS` robots at each planning horizon for `window_expert_steps` steps (the full settings:
+  one whole episode, so their ms per env-step times the steps is their time per episode), and on
+  the 100-robot map at `FULL_MAP_HORIZON`
   (the VRP experts there only for `full_map_vrp_steps` steps: an OR-Tools solve takes tens of
   seconds). The env steps with the expert's slots between timed `expert.act(env.state())` calls;
   the solver's own time (`solve_seconds`, `solves`) comes from the expert. Ratio: ms per step over
@@ -23,6 +32,7 @@ Three tables, each with ratios against a reference measured in the same process:
 from __future__ import annotations
 
 import importlib.metadata
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -39,6 +49,7 @@ from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.experts.coverage import greedy
 from swarmgnn.experts.routing import vrp_ortools, vrp_pyvrp
 from swarmgnn.models import build_model
+from swarmgnn.models.actor_critic import ActorCritic, robot_rows
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -56,6 +67,7 @@ EXPERT_FACTORIES: dict[str, Callable[[ActionSpace, int], Expert]] = {
     "vrp_pyvrp": vrp_pyvrp,
 }
 REFERENCE_EXPERT = "coverage_greedy"
+VRP_EXPERTS = ("vrp_ortools", "vrp_pyvrp")
 
 
 def model_options(core: str, steps: int) -> dict[str, Any]:
@@ -119,6 +131,47 @@ def bench_policy(name: str, steps: int, seconds: float) -> dict[str, Any]:
     }
 
 
+def whole_graph_act(net: ActorCritic, graph: Any) -> torch.Tensor:
+    """`net.act(graph, deterministic=True)` with the backbone run on every node and edge (the reference)."""
+    node_h = net.actor_backbone(graph)
+    return net.head.mode(net.head(robot_rows(node_h, graph.agent_index), graph, node_h))
+
+
+@torch.no_grad()
+def bench_episodes(name: str, steps: int, num_envs: int) -> dict[str, Any]:
+    """ms per episode of the `name` GN policy with K = `steps` in `num_envs` windows stepped together,
+    acting on its receptive field and on the whole graph."""
+    env = make_task("coverage", num_envs=num_envs, seed=0)
+    builder = env.graph_builder
+    net = build_model(
+        "actor_critic", builder.node_dim, builder.edge_dim, env.action_space, model_options(CORES[name], steps)
+    )
+    net.eval()
+    acts = {
+        "receptive": lambda graph: net.act(graph, deterministic=True),
+        "whole": lambda graph: whole_graph_act(net, graph),
+    }
+    ms, nodes = {}, 0
+    for path, act in acts.items():
+        obs = env.reset(seed=0)
+        nodes = int(builder(obs).num_nodes)
+        start = time.perf_counter()
+        for _ in range(env.max_steps):
+            obs = env.step(act(builder(obs))).obs
+        ms[path] = (time.perf_counter() - start) / num_envs * 1e3
+    return {
+        "model": name,
+        "K": steps,
+        "num_envs": num_envs,
+        "n_robots": env.n_agents,
+        "max_steps": env.max_steps,
+        "nodes_per_env": nodes / num_envs,
+        "ms_per_episode": ms["receptive"],
+        "whole_graph_ms_per_episode": ms["whole"],
+        "vs_whole_graph": ms["whole"] / ms["receptive"],
+    }
+
+
 def bench_expert(name: str, env: TeamEnv, setting: str, seconds: float, max_steps: int | None = None) -> dict[str, Any]:
     """ms per `expert.act(env.state())` of expert `name` in `env` over at least two steps and
     `seconds` (at most `max_steps` steps where given); the env steps with its slots in between."""
@@ -150,12 +203,14 @@ def bench_expert(name: str, env: TeamEnv, setting: str, seconds: float, max_step
     }
 
 
-def _experts(horizons: tuple[int, ...], seconds: float, full_map_vrp_steps: int) -> list[dict[str, Any]]:
-    """The expert rows: every expert at each horizon in the windows, then on the full map."""
+def _experts(
+    horizons: tuple[int, ...], seconds: float, full_map_vrp_steps: int, window_steps: int
+) -> list[dict[str, Any]]:
+    """The expert rows: every expert at each horizon in the windows (`window_steps` steps), then on the full map."""
     rows = []
     for horizon in horizons:
         env = make_task("coverage", num_envs=TEAM_ENVS, n_agents=TEAM_ROBOTS, seed=0, horizon=horizon)
-        rows += [bench_expert(name, env, "windows", seconds) for name in EXPERT_FACTORIES]
+        rows += [bench_expert(name, env, "windows", math.inf, max_steps=window_steps) for name in EXPERT_FACTORIES]
     env = full_map_env(FULL_MAP_HORIZON)
     rows.append(bench_expert(REFERENCE_EXPERT, env, "full map", seconds))
     if full_map_vrp_steps > 0:
@@ -176,6 +231,8 @@ def run_bench(
     depths: tuple[int, ...] = FULL["depths"],
     horizons: tuple[int, ...] = FULL["horizons"],
     full_map_vrp_steps: int = FULL["full_map_vrp_steps"],
+    episode_envs: int = FULL["episode_envs"],
+    window_expert_steps: int = FULL["window_expert_steps"],
     threads: int = 1,
 ) -> dict[str, Any]:
     """The env, policy and expert tables with their ratios; machine and load recorded."""
@@ -184,7 +241,8 @@ def run_bench(
         info["pyvrp"] = info["pyvrp"] or importlib.metadata.version("pyvrp")  # the module has no __version__
         env_rows = [bench_env(b, with_graph, seconds) for b in sizes for with_graph in (False, True)]
         policy_rows = [bench_policy(name, k, seconds) for name in CORES for k in depths]
-        expert_rows = _experts(horizons, seconds, full_map_vrp_steps)
+        episode_rows = [bench_episodes(name, k, episode_envs) for name in CORES for k in depths]
+        expert_rows = _experts(horizons, seconds, full_map_vrp_steps, window_expert_steps)
         machine.finish(info)
     bare = {r["num_envs"]: r["steps_per_s"] for r in env_rows if not r["graph"]}
     for row in env_rows:
@@ -193,6 +251,13 @@ def run_bench(
     for row in policy_rows:
         for name in EXPERT_FACTORIES:
             row[f"faster_than_{name}"] = on_map[name] / row["ms_per_step"] if name in on_map else None
+    per_env_step = {(r["expert"], r["horizon"]): r["ms_per_env_step"] for r in expert_rows if r["setting"] == "windows"}
+    for row in episode_rows:
+        for name in VRP_EXPERTS:
+            expert_ms = per_env_step.get((name, row["K"]))
+            row[f"faster_than_{name}"] = (
+                None if expert_ms is None else expert_ms * row["max_steps"] / row["ms_per_episode"]
+            )
     return {
         "machine": info,
         "threads": threads,
@@ -200,6 +265,7 @@ def run_bench(
         "full_map": {**FULL_MAP, "horizon": FULL_MAP_HORIZON, "vrp_steps": full_map_vrp_steps},
         "env": env_rows,
         "policy": policy_rows,
+        "episodes": episode_rows,
         "experts": expert_rows,
     }
 
@@ -257,6 +323,7 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
             f"| {r['model']} | {r['K']} | {r['nodes']:,} | {r['edges']:,} | {r['params']:,} | {r['act_ms']:.2f} "
             f"| {r['ms_per_step']:.2f} | " + " | ".join(ratios) + " |"
         )
+    lines += episode_table(results.get("episodes", []))
     vrp_steps = f"for {team['vrp_steps']} steps" if team["vrp_steps"] else "not run"
     lines += [
         "",
@@ -282,6 +349,36 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
     if files.png is not None:
         lines += ["", f"![policy latency vs K]({files.png.name})"]
     return "\n".join(lines) + "\n"
+
+
+def episode_table(rows: list[dict[str, Any]]) -> list[str]:
+    """The per-episode table of the policies in windows (empty where the results have none)."""
+    if not rows:
+        return []
+    first = rows[0]
+    lines = [
+        "",
+        f"## Policy time per episode in windows ({first['num_envs']} environments of {first['n_robots']} robots)",
+        "",
+        f"The same policies, untrained, for one episode of {first['max_steps']} steps in {first['num_envs']} windows",
+        "stepped together (env step, graph build, act); ms per episode: the episode's wall time over the",
+        "environments. Receptive field: the backbone computes only what the head reads (`net.act`); whole graph:",
+        "every node and edge (the reference). Faster than: the VRP expert's ms per env-step in the windows at",
+        "horizon K, times the steps, over the policy's ms per episode (- where that horizon was not measured).",
+        "",
+        "| model | K | waypoints + robots per env | ms per episode | whole graph (ms) | vs whole graph "
+        "| faster than vrp_ortools | faster than vrp_pyvrp |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratios = [ratio_text(r[f"faster_than_{name}"]) if r[f"faster_than_{name}"] else "-" for name in VRP_EXPERTS]
+        lines.append(
+            f"| {r['model']} | {r['K']} | {r['nodes_per_env']:.0f} | {r['ms_per_episode']:.1f} "
+            f"| {r['whole_graph_ms_per_episode']:.1f} | {ratio_text(r['vs_whole_graph'])} | "
+            + " | ".join(ratios)
+            + " |"
+        )
+    return lines
 
 
 def figure(results: dict[str, Any]) -> Figure:

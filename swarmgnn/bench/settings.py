@@ -52,6 +52,8 @@ FULL: dict[str, dict[str, Any]] = {
         "depths": (3, 5, 9, 13, 19),
         "horizons": (5, 19),
         "full_map_vrp_steps": 2,
+        "episode_envs": 100,
+        "window_expert_steps": 50,
     },
     "data_distribution": {"sizes": (40, 100, 400), "num_envs": 32, "seconds": 3.0},
 }
@@ -74,7 +76,15 @@ QUICK: dict[str, dict[str, Any]] = {
     },
     "render": {"sizes": (64, 256), "seconds": 0.5},
     "task_allocation": {"sizes": (64, 256), "seconds": 0.5},
-    "coverage": {"sizes": (64, 256), "seconds": 0.3, "depths": (3, 5), "horizons": (5,), "full_map_vrp_steps": 0},
+    "coverage": {
+        "sizes": (64, 256),
+        "seconds": 0.3,
+        "depths": (3, 5),
+        "horizons": (5,),
+        "full_map_vrp_steps": 0,
+        "episode_envs": 8,
+        "window_expert_steps": 2,
+    },
     "data_distribution": {"sizes": (40, 100), "num_envs": 8, "seconds": 0.3},
 }
 
