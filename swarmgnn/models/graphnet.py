@@ -113,8 +113,10 @@ class GraphNet(nn.Module):
     def forward_at(self, graph: GraphBatch, nodes: Tensor) -> Tensor:
         """`[T, out_dim]`: `forward(graph)[nodes]` for node ids `nodes [T]`, computing only their
         receptive field: step k updates only the nodes within K - k hops of `nodes` and the edges
-        into them (`graphs.receptive`), and only the outputs at `nodes` are decoded. The same
-        values as `forward` to float rounding."""
+        into them (`graphs.receptive`), and only the outputs at `nodes` are decoded. A mean or sum
+        over incoming edges is one sparse (CSR) product with the edges grouped by target (GN-Linear:
+        with the node latents directly, no `[E, latent]` messages). The same values as `forward`
+        to float rounding."""
         steps = self.config.steps
         field = receptive_field(graph.edge_index, graph.num_nodes, nodes, steps)
         src, dst = field.edge_index
@@ -122,9 +124,21 @@ class GraphNet(nn.Module):
         e = self._encode_edges(graph.edge_attr.index_select(0, field.edge_order), h)
         outputs = field.node_counts[steps]
         decoded = [self.decoder(h[:outputs])]
+        sparse = self._reduce in ("mean", "sum")
+        linear = self.config.core == "linear"
+        positions = torch.arange(field.edge_counts[0], device=src.device)
+        weights = field.edge_weights(self._reduce == "mean") if sparse else positions
         for k in range(1, steps + 1):
-            edges = field.edge_counts[k]
-            e, h = self._core(e[:edges], h, src[:edges], dst[:edges], field.node_counts[k])
+            edges, num_nodes = field.edge_counts[k], field.node_counts[k]
+            if not sparse:
+                e, h = self._core(e[:edges], h, src[:edges], dst[:edges], num_nodes)
+            elif linear:  # the message is the sender's latent: aggregate the nodes themselves
+                incoming = field.incoming(num_nodes, src[:edges], h.shape[0], weights)
+                h = self._node_update(h, incoming @ h, num_nodes)
+            else:
+                e = self._edge_update(e[:edges], h, src[:edges], dst[:edges])
+                incoming = field.incoming(num_nodes, positions[:edges], edges, weights)
+                h = self._node_update(h, incoming @ e, num_nodes)
             decoded.append(self.decoder(h[:outputs]))
         return self.output(torch.cat(decoded, dim=-1)).index_select(0, field.target_rows)
 
@@ -144,7 +158,16 @@ class GraphNet(nn.Module):
         else:
             e = h.index_select(0, src)
         aggregated = scatter(e, dst, dim=0, dim_size=num_nodes, reduce=self._reduce)
-        return e, self.node_update(torch.cat([h[:num_nodes], aggregated], dim=-1))
+        return e, self._node_update(h, aggregated, num_nodes)
+
+    def _node_update(self, h: Tensor, aggregated: Tensor, num_nodes: int) -> Tensor:
+        """`node_update([h, aggregated])` of the first `num_nodes` nodes `[num_nodes, latent]`, its
+        first layer as `W_h h + W_a aggregated + b` (no concatenation; same function, other rounding)."""
+        first = self.node_update if isinstance(self.node_update, nn.Linear) else self.node_update[0]
+        latent = self.config.latent
+        z = torch.addmm(first.bias, h[:num_nodes], first.weight[:, :latent].t())
+        z = z.addmm_(aggregated, first.weight[:, latent:].t())
+        return z if first is self.node_update else self.node_update[1:](z)
 
     def _edge_update(self, e: Tensor, h: Tensor, src: Tensor, dst: Tensor) -> Tensor:
         """`edge_update([e, h[src], h[dst]])` with its first layer `W [e, h_s, h_d] + b` computed as
