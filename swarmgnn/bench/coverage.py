@@ -13,8 +13,9 @@ Three tables, each with ratios against a reference measured in the same process:
   step of the whole team. Ratios: each expert's ms per step on the same map over the policy's
   ("the policy is X times faster").
 - episodes: the same GN policies, untrained, in `episode_envs` windows of 4 robots stepped together
-  (the setting of `swarmgnn eval`) for one episode of `max_steps` steps: env step, graph build
-  and act; ms per episode is that episode's wall time over the B environments. The act runs the
+  (the setting of `swarmgnn eval`) for one episode of `max_steps` steps, the robots moved by the
+  greedy expert: graph build, act and env step; ms per episode is their time over the B
+  environments. The act runs the
   backbone on the head's receptive field (`GraphNet.forward_at`, what `net.act` does) and, as the
   reference, on the whole graph. Ratios: whole graph over receptive field, and the VRP experts' ms
   per episode (ms per env-step in the windows x `max_steps`, at horizon K where measured) over the
@@ -140,7 +141,10 @@ def whole_graph_act(net: ActorCritic, graph: Any) -> torch.Tensor:
 @torch.no_grad()
 def bench_episodes(name: str, steps: int, num_envs: int) -> dict[str, Any]:
     """ms per episode of the `name` GN policy with K = `steps` in `num_envs` windows stepped together,
-    acting on its receptive field and on the whole graph."""
+    acting on its receptive field and on the whole graph. The robots move as the greedy expert
+    moves them (an untrained policy keeps its robots together, which would shrink the receptive
+    field below a trained team's); each step times the graph build, the policy's act on it and
+    the env step, not the greedy expert's own act."""
     env = make_task("coverage", num_envs=num_envs, seed=0)
     builder = env.graph_builder
     net = build_model(
@@ -151,14 +155,19 @@ def bench_episodes(name: str, steps: int, num_envs: int) -> dict[str, Any]:
         "receptive": lambda graph: net.act(graph, deterministic=True),
         "whole": lambda graph: whole_graph_act(net, graph),
     }
+    team = greedy(env.action_space, 0)
     ms, nodes = {}, 0
     for path, act in acts.items():
         obs = env.reset(seed=0)
         nodes = int(builder(obs).num_nodes)
-        start = time.perf_counter()
+        elapsed = 0.0
         for _ in range(env.max_steps):
-            obs = env.step(act(builder(obs))).obs
-        ms[path] = (time.perf_counter() - start) / num_envs * 1e3
+            slots = team.act(env.state())
+            start = time.perf_counter()
+            act(builder(obs))
+            obs = env.step(slots).obs
+            elapsed += time.perf_counter() - start
+        ms[path] = elapsed / num_envs * 1e3
     return {
         "model": name,
         "K": steps,
@@ -361,9 +370,10 @@ def episode_table(rows: list[dict[str, Any]]) -> list[str]:
         f"## Policy time per episode in windows ({first['num_envs']} environments of {first['n_robots']} robots)",
         "",
         f"The same policies, untrained, for one episode of {first['max_steps']} steps in {first['num_envs']} windows",
-        "stepped together (env step, graph build, act); ms per episode: the episode's wall time over the",
-        "environments. Receptive field: the backbone computes only what the head reads (`net.act`); whole graph:",
-        "every node and edge (the reference). Faster than: the VRP expert's ms per env-step in the windows at",
+        "stepped together, the robots moved by the greedy expert (untrained, they would stay together);",
+        "ms per episode: the graph builds, the policy's acts and the env steps over the environments.",
+        "Receptive field: the backbone computes only what the head reads (`net.act`); whole graph: every",
+        "node and edge (the reference). Faster than: the VRP expert's ms per env-step in the windows at",
         "horizon K, times the steps, over the policy's ms per episode (- where that horizon was not measured).",
         "",
         "| model | K | waypoints + robots per env | ms per episode | whole graph (ms) | vs whole graph "
