@@ -201,6 +201,30 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines)
 
 
+QUIET_TIMING = (  # (label, run, eval name, policy): `swarmgnn eval` at K = 19 with nothing else running
+    ("GN-Linear, BC then two DAgger rounds", "dagger2_linear_K19", "timing_quiet", "trained"),
+    ("GN-Linear, BC", "bc_linear_K19", "timing_quiet", "trained"),
+    ("GN-MLP, BC", "bc_mlp_K19", "timing_quiet", "trained"),
+    ("VRP, OR-Tools (reference settings)", "dagger2_linear_K19", "timing_quiet_vrp_ortools", "vrp_ortools"),
+    ("greedy", "dagger2_linear_K19", "timing_quiet_greedy", "coverage_greedy"),
+)
+
+
+def quiet_timing_table(root: Path) -> str:
+    """Reward and seconds per episode of the K = 19 policies and experts timed on a quiet machine,
+    with the OR-Tools expert's time per episode over each one's."""
+    rows = [(label, _stats(root, run, name, policy)) for label, run, name, policy in QUIET_TIMING]
+    expert = dict(rows).get("VRP, OR-Tools (reference settings)")
+    lines = ["| policy | reward | s / episode | OR-Tools / this |", "|---|---|---|---|"]
+    for label, stats in rows:
+        if stats is None:
+            continue
+        seconds = stats["seconds_per_episode"]
+        ratio = "-" if expert is None else f"{expert['seconds_per_episode'] / seconds:.1f}x"
+        lines.append(f"| {label} | {_cell(stats)} | {seconds:.4f} | {ratio} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     if sys.argv[1:2] == ["--seeds"]:  # the training-seeds table alone (writes no plot)
         print(seeds_table(Path(sys.argv[2] if len(sys.argv) > 2 else "runs/coverage")))
@@ -214,6 +238,7 @@ def main() -> None:
     print("## Training seeds (same datasets and evaluation episodes)\n\n" + seeds_table(root) + "\n")
     print("## Time per episode vs K\n\n" + times_md + "\n")
     print("## Time per episode in a batch of 100 (swarmgnn eval)\n\n" + batched_timing_table(root) + "\n")
+    print("## K = 19 in a batch of 100, nothing else running\n\n" + quiet_timing_table(root) + "\n")
     explore = [
         ("exploration, windows", "explore_mlp_K9", "best", policy)
         for policy in ("trained", "coverage_greedy", "random")
@@ -242,8 +267,16 @@ def main() -> None:
         ("K = 19, BC then DAgger (9.6k transitions)", "dagger_mlp_K19", "best", "trained"),
         ("K = 19, then a second DAgger round (12.8k, beta 0.3, lr 3e-4)", "dagger2_mlp_K19", "best", "trained"),
         ("K = 19, the expert", "bc_mlp_K19", "vrp_ortools", "vrp_ortools"),
+        ("K = 19, GN-Linear BC", "bc_linear_K19", "best", "trained"),
+        ("K = 19, GN-Linear BC then DAgger (9.6k transitions)", "dagger_linear_K19", "best", "trained"),
+        (
+            "K = 19, GN-Linear, a second DAgger round (12.8k, beta 0.3, lr 3e-4)",
+            "dagger2_linear_K19",
+            "best",
+            "trained",
+        ),
     ]
-    print("## After cloning: DAgger and PPO (GN-MLP)\n\n" + extra_table(root, after) + "\n")
+    print("## After cloning: DAgger and PPO\n\n" + extra_table(root, after) + "\n")
     print("## Zero-shot: 100 robots on the whole map\n\n" + extra_table(root, zero) + "\n")
     plot(rewards, times, docs / "coverage_vs_K.png")
     print(f"written {docs / 'coverage_vs_K.png'}")

@@ -2,7 +2,7 @@
 # Coverage and exploration on the original's real map: record, train, evaluate — docs/results/coverage.md.
 #
 #   bash scripts/run_coverage_results.sh [STAGE ...]   stages: record train eval after explore zero-shot timing
-#                                                       seeds (none given: all, in that order)
+#                                                       seeds (none given: all, in that order), after-linear
 #   KS="3 5 9 13 19" (default): the receptive fields / expert horizons compared.
 #
 # record:    per K, 16,000 expert states (320 episodes of 16 windows, 4 robots, 50 steps) of the OR-Tools
@@ -15,6 +15,8 @@
 # after:     from the K = 13 and 19 GN-MLP policies: DAgger against the same expert (configs/cov_gn_dagger.yaml,
 #            9,600 transitions; at K = 19 a second round of 12,800), and from K = 13 PPO fine-tuning
 #            (configs/cov_gn_ppo.yaml, 16,000), evaluated alike.
+# after-linear: the same two DAgger rounds at K = 19 from the cloned GN-Linear of each seed in SEEDS (default
+#            "0"; seed S starts from bc_linear_K19_s<S> and trains with seed S; not in the default list).
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
@@ -76,28 +78,39 @@ stage_eval() {
   done
 }
 
-stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's best checkpoint
-  for k in 13 19; do
-    local run="$RUNS/dagger_mlp_K$k"
-    [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
-      --no-progress task.options.horizon="$k" model.options.actor.steps="$k" \
-      train.init_from="$RUNS/bc_mlp_K$k/checkpoints/best.pt"
-    evaluate "$run" best
-  done
-  # A second DAgger round at K = 19 from the first one's best: beta from 0.3, lr 3e-4, 12,800 transitions.
-  local run="$RUNS/dagger2_mlp_K19"
+dagger() {  # CORE K FROM [SEED]: one DAgger round of the CORE policy at K from checkpoint FROM, evaluated
+  local core=$1 k=$2 from=$3 seed=${4:-0} run="$RUNS/dagger_$1_K$2${4:+_s$4}"
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
-    --no-progress task.options.horizon=19 model.options.actor.steps=19 \
-    train.init_from="$RUNS/dagger_mlp_K19/checkpoints/best.pt" learner.options.beta_start=0.3 \
-    learner.options.lr=0.0003 train.total_transitions=12800
+    --no-progress task.options.horizon="$k" model.options.actor.steps="$k" model.options.actor.core="$core" \
+    train.init_from="$from" seed="$seed"
   evaluate "$run" best
-  run="$RUNS/ppo_mlp_K13"
+}
+second_dagger() {  # CORE [SEED]: a second round at K = 19 from the first one's best: beta from 0.3, lr 3e-4, 12,800
+  local core=$1 seed=${2:-0} tag=${2:+_s$2}
+  local run="$RUNS/dagger2_$1_K19$tag"
+  [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
+    --no-progress task.options.horizon=19 model.options.actor.steps=19 model.options.actor.core="$core" \
+    train.init_from="$RUNS/dagger_${core}_K19$tag/checkpoints/best.pt" learner.options.beta_start=0.3 \
+    learner.options.lr=0.0003 train.total_transitions=12800 seed="$seed"
+  evaluate "$run" best
+}
+stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's best checkpoint
+  for k in 13 19; do dagger mlp "$k" "$RUNS/bc_mlp_K$k/checkpoints/best.pt"; done
+  second_dagger mlp
+  local run="$RUNS/ppo_mlp_K13"
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_ppo.yaml --out "$run" --force \
     --no-progress task.options.horizon=13 model.options.actor.steps=13 \
     train.init_from="$RUNS/bc_mlp_K13/checkpoints/best.pt"
   evaluate "$run" best
 }
-
+stage_after-linear() {  # the same two DAgger rounds at K = 19 for the cloned GN-Linear of each seed in SEEDS
+  for seed in ${SEEDS:-0}; do
+    local tag=""
+    [ "$seed" = 0 ] || tag="_s$seed"
+    dagger linear 19 "$RUNS/bc_linear_K19$tag/checkpoints/best.pt" "${tag:+$seed}"
+    second_dagger linear "${tag:+$seed}"
+  done
+}
 stage_explore() {
   local k=$EXPLORE_K run="$RUNS/explore_mlp_K$EXPLORE_K"
   record "$RUNS/data/explore_vrp_ortools_K$k.pt" "$k" "${EXPLORE[@]}"
