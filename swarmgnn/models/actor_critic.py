@@ -31,7 +31,7 @@ from swarmgnn.core.config import Config, parse_config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.core.spaces import ACTION_TYPES, ActionSpace
-from swarmgnn.models.backbones import BACKBONES, backbone_spec, parse_backbone_spec
+from swarmgnn.models.backbones import BACKBONES, backbone_outputs, backbone_spec, parse_backbone_spec
 from swarmgnn.models.gnn import GNNConfig
 from swarmgnn.models.heads import (
     HeadConfig,
@@ -101,23 +101,6 @@ class ActorCriticConfig(ModelConfig):
 def actor_critic_config(options: Mapping[str, Any] | ActorCriticConfig | None) -> ActorCriticConfig:
     """A checked `ActorCriticConfig` from a mapping (errors name `model.options.<field>`)."""
     return parse_config(ActorCriticConfig, options, "model.options")
-
-
-def backbone_outputs(backbone: nn.Module, graph: GraphBatch, nodes: Tensor) -> Tensor:
-    """The backbone's node outputs `[V, H]`, exact at least at `nodes [M]` (repeats allowed).
-
-    A backbone with `forward_at(graph, nodes)` (the Graph Network) computes only what those nodes'
-    outputs need, and the other rows are zero (unless `nodes` are all the nodes); any other backbone
-    computes every node.
-    """
-    forward_at = getattr(backbone, "forward_at", None)
-    if forward_at is None:
-        return backbone(graph)
-    nodes = torch.unique(nodes)  # distinct rows: index_copy's gradient then reaches each row once
-    if nodes.numel() == graph.num_nodes:  # every node is read (data distribution): no field to cut
-        return backbone(graph)
-    rows = forward_at(graph, nodes)
-    return rows.new_zeros(graph.num_nodes, rows.shape[-1]).index_copy(0, nodes, rows)
 
 
 def robot_rows(node_h: Tensor, agent_index: Tensor) -> Tensor:

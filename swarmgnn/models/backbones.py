@@ -10,10 +10,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from torch import nn
+import torch
+from torch import Tensor, nn
 
 from swarmgnn.core.config import Config, parse_config
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.graph import GraphBatch
 from swarmgnn.core.registry import Registry
 from swarmgnn.models.cnn import CNNConfig
 from swarmgnn.models.delayed import DelayedFilterConfig
@@ -59,3 +61,20 @@ def parse_backbone_spec(raw: Any, path: str, default: str = "gnn") -> Config:
 def backbone_spec(config: Config) -> dict[str, Any]:
     """The plain spec `{backbone: NAME, **settings}` of a backbone config."""
     return {"backbone": config.name, **config.to_dict()}
+
+
+def backbone_outputs(backbone: nn.Module, graph: GraphBatch, nodes: Tensor) -> Tensor:
+    """The backbone's node outputs `[V, H]`, exact at least at `nodes [M]` (repeats allowed).
+
+    A backbone with `forward_at(graph, nodes)` (the Graph Network) computes only what those nodes'
+    outputs need, and the other rows are zero (unless `nodes` are all the nodes); any other backbone
+    computes every node.
+    """
+    forward_at = getattr(backbone, "forward_at", None)
+    if forward_at is None:
+        return backbone(graph)
+    nodes = torch.unique(nodes)  # distinct rows: index_copy's gradient then reaches each row once
+    if nodes.numel() == graph.num_nodes:  # every node is read (data distribution): no field to cut
+        return backbone(graph)
+    rows = forward_at(graph, nodes)
+    return rows.new_zeros(graph.num_nodes, rows.shape[-1]).index_copy(0, nodes, rows)

@@ -18,13 +18,14 @@ from swarmgnn.core.config import Config, setting
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.core.spaces import ActionSpace, DiscreteActions
-from swarmgnn.models.backbones import backbone_spec, parse_backbone_spec
+from swarmgnn.models.backbones import backbone_outputs, backbone_spec, parse_backbone_spec
 from swarmgnn.models.gnn import GNNBackbone, GNNConfig
 from swarmgnn.models.mlp import ACTIVATION_NAMES
 
 
 class QNetwork(nn.Module):
-    """`Linear(backbone.out_dim, n_actions)` on the backbone's outputs at the robot nodes.
+    """`Linear(backbone.out_dim, n_actions)` on the backbone's outputs at the robot nodes (the only
+    rows it computes where the backbone can: `backbone_outputs`).
 
     Args:
         backbone: maps a `GraphBatch` to `[V, out_dim]` and has an int `out_dim`.
@@ -39,7 +40,8 @@ class QNetwork(nn.Module):
         self.out = nn.Linear(backbone.out_dim, n_actions)
 
     def forward(self, graph: GraphBatch) -> Tensor:
-        return self.out(self.backbone(graph)[graph.agent_index])
+        robots = graph.agent_index
+        return self.out(backbone_outputs(self.backbone, graph, robots.reshape(-1))[robots])
 
 
 @dataclass
