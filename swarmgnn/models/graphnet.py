@@ -127,7 +127,7 @@ class GraphNet(nn.Module):
         sparse = self._reduce in ("mean", "sum")
         linear = self.config.core == "linear"
         positions = torch.arange(field.edge_counts[0], device=src.device)
-        weights = field.edge_weights(self._reduce == "mean") if sparse else positions
+        weights = field.edge_weights(mean=self._reduce == "mean")
         for k in range(1, steps + 1):
             edges, num_nodes = field.edge_counts[k], field.node_counts[k]
             if not sparse:
