@@ -201,6 +201,26 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines)
 
 
+def linear_dagger_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
+    """GN-Linear at K = 19 per training seed: cloned, after one DAgger round and after the second,
+    and the last over the OR-Tools expert's reward on the same episodes."""
+    expert = _stats(root, "bc_mlp_K19", "vrp_ortools", "vrp_ortools")
+    lines = ["| seed | BC | DAgger round 1 | DAgger round 2 | round 2 / OR-Tools |", "|---|---|---|---|---|"]
+    finals = []
+    for seed in seeds:
+        tag = f"_s{seed}" if seed else ""
+        stats = [_stats(root, f"{stage}_linear_K19{tag}", "best", "trained") for stage in ("bc", "dagger", "dagger2")]
+        final = stats[-1]
+        ratio = "-"
+        if final and expert:
+            finals.append(final["team_return"]["mean"])
+            ratio = f"{final['team_return']['mean'] / expert['team_return']['mean']:.3f}"
+        lines.append(f"| {seed} | " + " | ".join(_cell(cell) for cell in stats) + f" | {ratio} |")
+    if finals:
+        lines.append(f"| over seeds | | | {over_seeds(finals, places=1, each=False)} | |")
+    return "\n".join(lines)
+
+
 QUIET_TIMING = (  # (label, run, eval name, policy): `swarmgnn eval` at K = 19 with nothing else running
     ("GN-Linear, BC then two DAgger rounds", "dagger2_linear_K19", "timing_quiet", "trained"),
     ("GN-Linear, BC", "bc_linear_K19", "timing_quiet", "trained"),
@@ -277,6 +297,7 @@ def main() -> None:
         ),
     ]
     print("## After cloning: DAgger and PPO\n\n" + extra_table(root, after) + "\n")
+    print("## GN-Linear at K = 19, DAgger per training seed\n\n" + linear_dagger_table(root) + "\n")
     print("## Zero-shot: 100 robots on the whole map\n\n" + extra_table(root, zero) + "\n")
     plot(rewards, times, docs / "coverage_vs_K.png")
     print(f"written {docs / 'coverage_vs_K.png'}")
