@@ -197,8 +197,8 @@ class MultiCategorical(Distribution):
 class ActionHead(nn.Module):
     """Base of the action heads: `forward(h [B, N, H], graph, node_h [V, H]) -> Distribution [B, N]`.
 
-    `graph` and `node_h` (the backbone's output for every node) are needed only by heads
-    with `needs_graph` (edge choice); the others use `h` alone.
+    `graph` and `node_h` (the backbone's node outputs, exact at least at `read_nodes(graph)`) are
+    needed only by heads with `needs_graph` (edge choice); the others use `h` alone.
     """
 
     needs_graph = False
