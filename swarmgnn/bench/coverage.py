@@ -15,11 +15,10 @@ Three tables, each with ratios against a reference measured in the same process:
 - episodes: the same GN policies, untrained, in `episode_envs` windows of 4 robots stepped together
   (the setting of `swarmgnn eval`) for one episode of `max_steps` steps, the robots moved by the
   greedy expert: graph build, act and env step; ms per episode is their time over the B
-  environments. The act runs the
-  backbone on the head's receptive field (`GraphNet.forward_at`, what `net.act` does) and, as the
-  reference, on the whole graph. Ratios: whole graph over receptive field, and the VRP experts' ms
-  per episode (ms per env-step in the windows x `max_steps`, at horizon K where measured) over the
-  policy's.
+  environments. The act runs the backbone on the head's receptive field (`GraphNet.forward_at`,
+  what `net.act` does) and, as the reference, on the whole graph. Ratios: whole graph over
+  receptive field, and the VRP experts' ms per episode (ms per env-step in the windows x
+  `max_steps`, at horizon K where measured) over the policy's.
 - experts: `coverage_greedy`, `vrp_ortools` and `vrp_pyvrp` acting in `TEAM_ENVS` windows with
   `TEAM_ROBOTS` robots at each planning horizon for `window_expert_steps` steps (the full settings:
   one whole episode, so their ms per env-step times the steps is their time per episode), and on
@@ -360,6 +359,10 @@ def markdown(results: dict[str, Any], files: ResultFiles, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _ratio_or_dash(value: float | None) -> str:
+    return "-" if value is None else ratio_text(value)
+
+
 def episode_table(rows: list[dict[str, Any]]) -> list[str]:
     """The per-episode table of the policies in windows (empty where the results have none)."""
     if not rows:
@@ -381,7 +384,7 @@ def episode_table(rows: list[dict[str, Any]]) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        ratios = [ratio_text(r[f"faster_than_{name}"]) if r[f"faster_than_{name}"] else "-" for name in VRP_EXPERTS]
+        ratios = [_ratio_or_dash(r[f"faster_than_{name}"]) for name in VRP_EXPERTS]
         lines.append(
             f"| {r['model']} | {r['K']} | {r['nodes_per_env']:.0f} | {r['ms_per_episode']:.1f} "
             f"| {r['whole_graph_ms_per_episode']:.1f} | {ratio_text(r['vs_whole_graph'])} | "
