@@ -165,6 +165,11 @@ def plot(rewards: dict[str, list[float | None]], times: dict[str, list[float | N
     plt.close(fig)
 
 
+def _seeded(run: str, seed: int) -> str:
+    """The run folder of `run` trained with `seed`: `run` itself for seed 0, else `run_s<seed>`."""
+    return f"{run}_s{seed}" if seed else run
+
+
 def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     """GN-MLP and GN-Linear per training seed (seed 0: bc_<core>_K<K>, seed S: bc_<core>_K<K>_s<S>),
     with the mean over the seeds and its 95% t-interval; rows only for the K that have a run."""
@@ -176,7 +181,7 @@ def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
         for core in ("mlp", "linear"):
             values = []
             for seed in seeds:
-                stats = _stats(root, f"bc_{core}_K{k}" + (f"_s{seed}" if seed else ""), "best", "trained")
+                stats = _stats(root, _seeded(f"bc_{core}_K{k}", seed), "best", "trained")
                 cells.append(_cell(stats))
                 if stats:
                     values.append(stats["team_return"]["mean"])
@@ -201,6 +206,9 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines)
 
 
+STAGES = ("bc", "dagger", "dagger2")  # cloned, then each DAgger round (run folder prefixes)
+
+
 def linear_dagger_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     """GN-Linear at K = 19 per training seed: cloned, after one DAgger round and after the second,
     and the last over the OR-Tools expert's reward on the same episodes."""
@@ -208,8 +216,7 @@ def linear_dagger_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     lines = ["| seed | BC | DAgger round 1 | DAgger round 2 | round 2 / OR-Tools |", "|---|---|---|---|---|"]
     finals = []
     for seed in seeds:
-        tag = f"_s{seed}" if seed else ""
-        stats = [_stats(root, f"{stage}_linear_K19{tag}", "best", "trained") for stage in ("bc", "dagger", "dagger2")]
+        stats = [_stats(root, _seeded(f"{stage}_linear_K19", seed), "best", "trained") for stage in STAGES]
         final = stats[-1]
         ratio = "-"
         if final and expert:
@@ -221,11 +228,12 @@ def linear_dagger_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     return "\n".join(lines)
 
 
+QUIET_EXPERT = ("VRP, OR-Tools (reference settings)", "dagger2_linear_K19", "timing_quiet_vrp_ortools", "vrp_ortools")
 QUIET_TIMING = (  # (label, run, eval name, policy): `swarmgnn eval` at K = 19 with nothing else running
     ("GN-Linear, BC then two DAgger rounds", "dagger2_linear_K19", "timing_quiet", "trained"),
     ("GN-Linear, BC", "bc_linear_K19", "timing_quiet", "trained"),
     ("GN-MLP, BC", "bc_mlp_K19", "timing_quiet", "trained"),
-    ("VRP, OR-Tools (reference settings)", "dagger2_linear_K19", "timing_quiet_vrp_ortools", "vrp_ortools"),
+    QUIET_EXPERT,
     ("greedy", "dagger2_linear_K19", "timing_quiet_greedy", "coverage_greedy"),
 )
 
@@ -234,7 +242,7 @@ def quiet_timing_table(root: Path) -> str:
     """Reward and seconds per episode of the K = 19 policies and experts timed on a quiet machine,
     with the OR-Tools expert's time per episode over each one's."""
     rows = [(label, _stats(root, run, name, policy)) for label, run, name, policy in QUIET_TIMING]
-    expert = dict(rows).get("VRP, OR-Tools (reference settings)")
+    expert = _stats(root, *QUIET_EXPERT[1:])
     lines = ["| policy | reward | s / episode | OR-Tools / this |", "|---|---|---|---|"]
     for label, stats in rows:
         if stats is None:

@@ -78,20 +78,26 @@ stage_eval() {
   done
 }
 
+seeded() {  # RUN SEED: the run folder of RUN trained with SEED (RUN itself for seed 0)
+  if [ "$2" = 0 ]; then echo "$1"; else echo "$1_s$2"; fi
+}
 dagger() {  # CORE K FROM [SEED]: one DAgger round of the CORE policy at K from checkpoint FROM, evaluated
-  local core=$1 k=$2 from=$3 seed=${4:-0} run="$RUNS/dagger_$1_K$2${4:+_s$4}"
+  local core=$1 k=$2 from=$3 seed=${4:-0}
+  local run
+  run=$(seeded "$RUNS/dagger_${core}_K$k" "$seed")
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
     --no-progress task.options.horizon="$k" model.options.actor.steps="$k" model.options.actor.core="$core" \
     train.init_from="$from" seed="$seed"
   evaluate "$run" best
 }
 second_dagger() {  # CORE [SEED]: a second round at K = 19 from the first one's best: beta from 0.3, lr 3e-4, 12,800
-  local core=$1 seed=${2:-0} tag=${2:+_s$2}
-  local run="$RUNS/dagger2_$1_K19$tag"
+  local core=$1 seed=${2:-0}
+  local run
+  run=$(seeded "$RUNS/dagger2_${core}_K19" "$seed")
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
     --no-progress task.options.horizon=19 model.options.actor.steps=19 model.options.actor.core="$core" \
-    train.init_from="$RUNS/dagger_${core}_K19$tag/checkpoints/best.pt" learner.options.beta_start=0.3 \
-    learner.options.lr=0.0003 train.total_transitions=12800 seed="$seed"
+    train.init_from="$(seeded "$RUNS/dagger_${core}_K19" "$seed")/checkpoints/best.pt" \
+    learner.options.beta_start=0.3 learner.options.lr=0.0003 train.total_transitions=12800 seed="$seed"
   evaluate "$run" best
 }
 stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's best checkpoint
@@ -105,10 +111,8 @@ stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's
 }
 stage_after-linear() {  # the same two DAgger rounds at K = 19 for the cloned GN-Linear of each seed in SEEDS
   for seed in ${SEEDS:-0}; do
-    local tag=""
-    [ "$seed" = 0 ] || tag="_s$seed"
-    dagger linear 19 "$RUNS/bc_linear_K19$tag/checkpoints/best.pt" "${tag:+$seed}"
-    second_dagger linear "${tag:+$seed}"
+    dagger linear 19 "$(seeded "$RUNS/bc_linear_K19" "$seed")/checkpoints/best.pt" "$seed"
+    second_dagger linear "$seed"
   done
 }
 stage_explore() {
@@ -133,7 +137,8 @@ stage_seeds() {
   for seed in ${SEEDS:-1}; do
     for k in $KS; do
       for core in mlp linear; do
-        local run="$RUNS/bc_${core}_K${k}_s$seed"
+        local run
+        run=$(seeded "$RUNS/bc_${core}_K$k" "$seed")
         train "$run" "$k" "$core" "$RUNS/data/vrp_ortools_K$k.pt" seed="$seed"
         evaluate "$run" best --no-baselines
       done
