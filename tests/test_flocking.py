@@ -216,6 +216,19 @@ def test_step_dynamics_reward_and_episode_end() -> None:
     assert result.obs["x"][..., 6:].abs().sum() == 0 and result.final_obs["x"][..., 6:].abs().sum() > 0
 
 
+def test_own_reward_is_each_robots_deviation_and_averages_to_the_team_reward() -> None:
+    team = make_task("point_flocking", num_envs=2, n_agents=10, seed=0, max_steps=3)
+    own = make_task("point_flocking", num_envs=2, n_agents=10, seed=0, max_steps=3, reward="own")
+    team.reset(seed=4), own.reset(seed=4)
+    action = torch.rand(2, 10, 2, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    team_result, own_result = team.step(action), own.step(action)
+    deviation = own.vel - own.vel.mean(dim=1, keepdim=True)
+    torch.testing.assert_close(own_result.reward, -(deviation**2).sum(-1))
+    torch.testing.assert_close(own_result.reward.mean(dim=1), team_result.reward[:, 0])
+    assert not torch.allclose(own_result.reward, own_result.reward[:, :1].expand(2, 10))
+    torch.testing.assert_close(own_result.info["team_reward"], team_result.info["team_reward"])
+
+
 def test_bad_settings_are_config_errors() -> None:
     with pytest.raises(ConfigError, match="task.options.speed"):
         make_task("point_flocking", num_envs=1, n_agents=10, speed=1.0)

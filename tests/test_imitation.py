@@ -403,3 +403,37 @@ def test_a_policy_with_a_shared_critic_starts_a_run_with_its_own_critic(tmp_path
     other = build_policy_net(other_config, env)
     with pytest.raises(RunError, match="holds another network"):
         init_policy_from(other, tmp_path / "bc")
+
+
+def test_init_log_std_sets_the_exploration_of_an_imitated_gaussian_policy(tmp_path) -> None:
+    """A PPO run from an imitated continuous policy starts from its weights with the log-std the
+    run sets; init_log_std without init_from, or on a policy without a Gaussian log-std, is refused."""
+    from swarmgnn.core.errors import ConfigError
+    from swarmgnn.experiment.checkpoint import load_checkpoint
+    from swarmgnn.experiment.evaluate import policy_weights
+    from swarmgnn.experiment.train import train
+
+    task = {"name": "point_flocking", "n_agents": 5, "num_envs": 2, "max_steps": 4}
+    model = {"name": "actor_critic", "options": {**MLP_POLICY, "critic": None}}
+    bc = {"learner": {"name": "bc", "options": {"expert": "flocking_central", "record_transitions": 8}}}
+    train(config_from_dict({"task": task, "model": model, **bc, "train": {"total_transitions": 4}}), tmp_path / "bc")
+    source = tmp_path / "bc" / "checkpoints" / "last.pt"
+    cloned = policy_weights(load_checkpoint(source)["payload"]["learner"], source)
+    ppo = {"learner": {"name": "ppo", "options": {"rollout_steps": 2, "minibatch_size": 2, "epochs": 1, "lr": 1e-12}}}
+    start = {"total_transitions": 4, "init_from": str(tmp_path / "bc"), "init_log_std": -2.0}
+    train(config_from_dict({"task": task, "model": model, **ppo, "train": start}), tmp_path / "ppo")
+    path = tmp_path / "ppo" / "checkpoints" / "last.pt"
+    started = policy_weights(load_checkpoint(path)["payload"]["learner"], path)
+    log_std = [name for name in started if name.endswith(".log_std")]
+    assert log_std and float(cloned[log_std[0]][0]) != -2.0
+    for name in log_std:
+        torch.testing.assert_close(started[name], torch.full_like(started[name], -2.0), atol=1e-6, rtol=0)
+    with pytest.raises(ConfigError, match="train.init_log_std"):
+        config_from_dict({"task": task, "model": model, **ppo, "train": {"init_log_std": -2.0}})
+    discrete = {"name": "go_to_position", "n_agents": 3, "num_envs": 2, "max_steps": 4}
+    bc_discrete = {"learner": {"name": "bc", "options": {"expert": "goal_seeking", "record_transitions": 8}}}
+    short = {"total_transitions": 4}
+    train(config_from_dict({"task": discrete, "model": model, **bc_discrete, "train": short}), tmp_path / "bc_d")
+    start_discrete = {**start, "init_from": str(tmp_path / "bc_d")}
+    with pytest.raises(ConfigError, match="train.init_log_std"):
+        train(config_from_dict({"task": discrete, "model": model, **ppo, "train": start_discrete}), tmp_path / "ppo_d")

@@ -70,6 +70,13 @@ class TrainSpec(Config):
     init_from: str | None = setting(
         None, "run folder or checkpoint whose policy weights start this run (e.g. BC -> PPO)"
     )
+    init_log_std: float | None = setting(
+        None, "with init_from: the Gaussian head's starting log-std (imitation never trains it; null: the source's)"
+    )
+
+    def check(self, path: str) -> None:
+        if self.init_log_std is not None and self.init_from is None:
+            raise ConfigError(f"{path}.init_log_std", "sets the log-std of the policy init_from loads; set init_from")
 
 
 @dataclass

@@ -21,7 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from torch import nn
 
 from swarmgnn.core.env import TeamEnv
-from swarmgnn.core.errors import RunError
+from swarmgnn.core.errors import ConfigError, RunError
 from swarmgnn.core.learner import IterationStats, Learner
 from swarmgnn.core.seeding import rng_state, seed_everything, set_rng_state
 from swarmgnn.experiment.build import build_learner, build_policy_net, build_task, model_meta, resolve_device
@@ -85,6 +85,17 @@ def init_policy_from(net: nn.Module, source: Path) -> None:
         )
     chosen = {key: value for key, value in weights.items() if keep_critic or not is_critic(key)}
     net.load_state_dict(chosen, strict=False)
+
+
+def set_log_std(net: nn.Module, value: float) -> None:
+    """Set the state-independent log-std of the policy's Gaussian head(s) to `value`: the exploration
+    a PPO run starts with from an imitated policy, whose log-std the imitation loss never moved."""
+    params = [param for name, param in net.named_parameters() if name.split(".")[-1] == "log_std"]
+    if not params:
+        raise ConfigError("train.init_log_std", "the policy has no state-independent Gaussian log-std; allowed: null")
+    with torch.no_grad():
+        for param in params:
+            param.fill_(value)
 
 
 def metrics_columns(metric_names: tuple[str, ...], log_keys: tuple[str, ...]) -> list[str]:
@@ -255,6 +266,8 @@ class Run:
         else:
             if self.config.train.init_from:
                 init_policy_from(self.learner.policy_net, Path(self.config.train.init_from))
+                if self.config.train.init_log_std is not None:
+                    set_log_std(self.learner.policy_net, self.config.train.init_log_std)
             self.start()
             self.write_config()
             self.checkpoint()

@@ -31,6 +31,7 @@ from swarmgnn.envs.flocking.reset import RESET_SCALINGS, sample_initial_state
 from swarmgnn.graphs.delayed import DelayedAggregation
 
 DTYPES = ("float32", "float64")
+REWARDS = ("team", "own")
 METRICS = ("cost", "final_velocity_variance", "min_spacing", "mean_spacing", "connected", "collisions")
 
 
@@ -47,7 +48,11 @@ class PointFlockingEnv:
     `features="mean"`) passed through K levels of delayed aggregation (`swarmgnn.graphs.delayed`,
     reset with each episode), and the positions (for the graph builder). States are float32, or
     float64 with `dtype="float64"` (gym-flock computes in float64). Cost per step: var(vx) + var(vy)
-    over the team; the reward `[B, N]` is minus the cost, the same for every robot.
+    over the team. The reward `[B, N]` is minus the cost, the same for every robot (`reward="team"`),
+    or each robot's own share of it (`reward="own"`): minus its squared deviation from the team's
+    mean velocity, `-|v_i - mean_j v_j|^2`, whose mean over the robots is minus the cost. A robot
+    that drifts away from the flock keeps paying its own deviation, which the team reward spreads
+    over all N robots.
 
     Metrics at episode ends (`info["metric/<name>"]`): `cost` (sum over steps),
     `final_velocity_variance`, `min_spacing` and `mean_spacing` (nearest-neighbour distances at
@@ -60,7 +65,7 @@ class PointFlockingEnv:
         accel_scale: acceleration of action 1. max_steps: episode length.
         features: "sum" or "mean" over the neighbours. reset_scaling: "density" (start disc of
             radius sqrt(N / 10)) or "reference" (gym-flock's N^(1/4)); see `reset.py`.
-        dtype: "float32" or "float64".
+        dtype: "float32" or "float64". reward: "team" or "own" (above).
 
     The settings arrive checked: `make_task("point_flocking", ...)` parses them through
     `PointFlockingTask`, whose bounds and rules (N >= 3, radius topology) are the env's.
@@ -83,12 +88,13 @@ class PointFlockingEnv:
         features: str = "sum",
         reset_scaling: str = "density",
         dtype: str = "float32",
+        reward: str = "team",
     ) -> None:
         self.device = torch.device(device)
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.comm_radius, self.v_max, self.dt = float(comm_radius), float(v_max), float(dt)
         self.accel_scale, self.speed_limit, self.collision_dist = float(accel_scale), speed_limit, collision_dist
-        self.features, self.reset_scaling = features, reset_scaling
+        self.features, self.reset_scaling, self.reward = features, reset_scaling, reward
         self.dtype = {"float32": torch.float32, "float64": torch.float64}[dtype]
         self.action_space = ContinuousActions(2, -1.0, 1.0)
         self.metric_names = METRICS
@@ -204,7 +210,11 @@ class PointFlockingEnv:
             speed = self.vel.norm(dim=-1, keepdim=True)
             self.vel = self.vel * (self.v_max / speed.clamp_min(self.v_max))
         cost = velocity_variance(self.vel)
-        reward = (-cost).unsqueeze(1).expand(self.num_envs, self.n_agents)
+        if self.reward == "own":
+            deviation = self.vel - self.vel.mean(dim=1, keepdim=True)
+            reward = -(deviation * deviation).sum(-1)
+        else:
+            reward = (-cost).unsqueeze(1).expand(self.num_envs, self.n_agents)
         self._steps += 1
         self._cost += cost
         obs = self._observe()
@@ -276,6 +286,9 @@ class PointFlockingTask(TaskConfig):
         "density", "start disc radius sqrt(N/10) (fixed density) or N^(1/4) (gym-flock's)", choices=RESET_SCALINGS
     )
     dtype: str = setting("float32", "float type of the state (float64 replays gym-flock exactly)", choices=DTYPES)
+    reward: str = setting(
+        "team", "every robot gets minus the team's cost, or minus its own velocity deviation", choices=REWARDS
+    )
 
     def check_task(self, spec: Any, path: str) -> None:
         if spec.topology != "radius":
