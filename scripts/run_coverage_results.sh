@@ -16,7 +16,8 @@
 #            9,600 transitions; at K = 19 a second round of 12,800), and from K = 13 PPO fine-tuning
 #            (configs/cov_gn_ppo.yaml, 16,000), evaluated alike.
 # after-linear: the same two DAgger rounds at K = 19 from the cloned GN-Linear of each seed in SEEDS (default
-#            "0"; seed S starts from bc_linear_K19_s<S> and trains with seed S; not in the default list).
+#            "0"; seed S starts from bc_linear_K19_s<S> and trains with seed S; not in the default list), then a
+#            third (beta from 0.15, lr 2e-4, 16,000 transitions) from the second's best.
 # explore:   exploration (waypoints hidden until sensed, frontier flags, the experts plan over discovered
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
@@ -90,15 +91,19 @@ dagger() {  # CORE K FROM [SEED]: one DAgger round of the CORE policy at K from 
     train.init_from="$from" seed="$seed"
   evaluate "$run" best
 }
-second_dagger() {  # CORE [SEED]: a second round at K = 19 from the first one's best: beta from 0.3, lr 3e-4, 12,800
-  local core=$1 seed=${2:-0}
-  local run
-  run=$(seeded "$RUNS/dagger2_${core}_K19" "$seed")
+later_dagger() {  # CORE SEED ROUND BETA LR TRANSITIONS: DAgger round ROUND (2, 3) at K = 19 from round ROUND-1's best
+  local core=$1 seed=$2 round=$3 beta=$4 lr=$5 transitions=$6
+  local run from=dagger
+  run=$(seeded "$RUNS/dagger${round}_${core}_K19" "$seed")
+  [ "$round" -gt 2 ] && from="dagger$((round - 1))"
   [ -f "$run/train_summary.json" ] || $SG train --config configs/cov_gn_dagger.yaml --out "$run" --force \
     --no-progress task.options.horizon=19 model.options.actor.steps=19 model.options.actor.core="$core" \
-    train.init_from="$(seeded "$RUNS/dagger_${core}_K19" "$seed")/checkpoints/best.pt" \
-    learner.options.beta_start=0.3 learner.options.lr=0.0003 train.total_transitions=12800 seed="$seed"
+    train.init_from="$(seeded "$RUNS/${from}_${core}_K19" "$seed")/checkpoints/best.pt" \
+    learner.options.beta_start="$beta" learner.options.lr="$lr" train.total_transitions="$transitions" seed="$seed"
   evaluate "$run" best
+}
+second_dagger() {  # CORE [SEED]: the second round at K = 19: beta from 0.3, lr 3e-4, 12,800 transitions
+  later_dagger "$1" "${2:-0}" 2 0.3 0.0003 12800
 }
 stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's best checkpoint
   for k in 13 19; do dagger mlp "$k" "$RUNS/bc_mlp_K$k/checkpoints/best.pt"; done
@@ -109,10 +114,11 @@ stage_after() {  # DAgger (K = 13, 19) and PPO (K = 13) from the cloned GN-MLP's
     train.init_from="$RUNS/bc_mlp_K13/checkpoints/best.pt"
   evaluate "$run" best
 }
-stage_after-linear() {  # the same two DAgger rounds at K = 19 for the cloned GN-Linear of each seed in SEEDS
+stage_after-linear() {  # the same two DAgger rounds at K = 19 for the cloned GN-Linear of each seed in SEEDS, and a third
   for seed in ${SEEDS:-0}; do
     dagger linear 19 "$(seeded "$RUNS/bc_linear_K19" "$seed")/checkpoints/best.pt" "$seed"
     second_dagger linear "$seed"
+    later_dagger linear "$seed" 3 0.15 0.0002 16000  # beta from 0.15, lr 2e-4, 16,000 transitions
   done
 }
 stage_explore() {

@@ -149,6 +149,20 @@ def test_squash_head_option_builds_a_squashed_normal():
     assert dist.log_prob(dist.sample()).shape == (B, N) and dist.entropy().shape == (B, N)
 
 
+def test_linear_mean_is_the_output_layer_unbounded_and_squash_refuses_it():
+    head = build_head(ContinuousActions(2), H, {"mean": "linear"})
+    with torch.no_grad():
+        head.out.weight.zero_()
+        head.out.bias.copy_(torch.tensor([3.0, -0.25]))
+    dist = head(features())
+    torch.testing.assert_close(head.mode(dist), torch.tensor([3.0, -0.25]).expand(B, N, 2))
+    bounded = build_head(ContinuousActions(2), H, {})
+    bounded.load_state_dict(head.state_dict())
+    assert float(bounded.mode(bounded(features())).max()) < 1.0
+    with pytest.raises(ConfigError, match="mean"):
+        build_head(ContinuousActions(2), H, {"mean": "linear", "squash": True})
+
+
 def test_multi_discrete_sums_independent_categoricals():
     nvec = (3, 2, 4)
     head = build_head(MultiDiscreteActions(nvec), H, {"hidden": [8]})
@@ -342,3 +356,18 @@ def test_bad_actor_critic_options_are_config_errors():
         build_actor_critic(space, options={"actor": {"conv": "gat"}}, **kw)
     with pytest.raises(ConfigError, match="conv"):
         build_actor_critic(space, options={"actor": {"backbone": "gnn", "conv": "nope"}}, **kw)
+
+
+def test_a_trained_policys_continuous_actions_reach_the_env_inside_the_box():
+    from swarmgnn.experiment.evaluate import trained_policy
+
+    env = make_task("point_flocking", num_envs=2, n_agents=5, max_steps=3, seed=0)
+    b = env.graph_builder
+    options = {"actor": {"backbone": "mlp", "hidden": [8]}, "head": {"mean": "linear"}}
+    net = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, options)
+    with torch.no_grad():
+        net.head.out.bias.copy_(torch.tensor([4.0, -4.0]))
+    obs = env.reset(seed=0)
+    assert float(net.act(b(obs), deterministic=True).abs().max()) > 1.0
+    actions = trained_policy(net)(obs, env)
+    assert float(actions.abs().max()) <= 1.0 and actions.shape == (2, 5, 2)

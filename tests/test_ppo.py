@@ -122,6 +122,24 @@ def test_team_value_mappo_uses_the_team_advantage_and_lr_decays_linearly():
     assert ppo.current_lr() == pytest.approx(1.5e-3)
 
 
+def test_critic_warmup_trains_only_the_critic_until_it_ends():
+    ppo = _ppo(2, rollout_steps=5, critic_warmup=2 * 5 * 64)
+    critic = ("critic_backbone.", "value_head.")
+
+    def weights(of_critic: bool) -> dict[str, torch.Tensor]:
+        items = ppo.policy.state_dict().items()
+        return {k: v.clone() for k, v in items if k.startswith(critic) == of_critic}
+
+    actor, value = weights(False), weights(True)
+    assert actor and value
+    for _ in range(2):
+        ppo.iterate()
+    assert all(torch.equal(v, actor[k]) for k, v in weights(False).items())
+    assert any(not torch.equal(v, value[k]) for k, v in weights(True).items())
+    ppo.iterate()
+    assert any(not torch.equal(v, actor[k]) for k, v in weights(False).items())
+
+
 def _tiny_config(learner_options=None, model=None):
     return {
         "name": "tiny_ppo",

@@ -52,6 +52,9 @@ class PPOConfig(LearnerConfig):
     - `normalize_advantages`: over the whole rollout; `max_grad_norm`: gradient clipping.
     - `reward_scale`: rewards are multiplied by it before GAE (returns of the swarm tasks are large).
     - `target_kl`: stop the epochs of an iteration early once the approximate KL exceeds it (null: never).
+    - `critic_warmup`: env-steps at the start of a run in which only the critic learns (the policy
+      loss is left out), so that a policy started from imitation (`train.init_from`) with a fresh
+      critic is not moved by the advantages of an untrained critic.
     """
 
     name: ClassVar[str] = "ppo"
@@ -73,6 +76,7 @@ class PPOConfig(LearnerConfig):
     max_grad_norm: float = setting(0.5, "gradient norm clip", ge=0)
     reward_scale: float = setting(1.0, "rewards are multiplied by it before GAE", ge=0)
     target_kl: float | None = setting(None, "stop an iteration's epochs once approx. KL exceeds it (null: never)", gt=0)
+    critic_warmup: int = setting(0, "env-steps at the start in which only the critic learns", ge=0)
 
     def for_run(self, total_transitions: int) -> PPOConfig:
         return dataclasses.replace(self, total_steps=total_transitions) if self.total_steps == 0 else self
@@ -163,6 +167,7 @@ class PPO(Learner):
         old_values = rollout.values.flatten(0, 1)
         advantages, returns = advantages.flatten(0, 1), returns.flatten(0, 1)
         total = actions.shape[0]
+        policy_weight = 0.0 if self.transitions <= cfg.critic_warmup else 1.0
         params = [p for p in self.policy.parameters() if p.requires_grad]
         sums = dict.fromkeys(STAT_KEYS, 0.0)
         count = 0
@@ -185,7 +190,7 @@ class PPO(Learner):
                     value_loss = torch.max(value_loss, (clipped - returns[index]).pow(2))
                 value_loss = 0.5 * value_loss.mean()
                 entropy_mean = entropy.mean()
-                loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy_mean
+                loss = policy_weight * (policy_loss - cfg.entropy_coef * entropy_mean) + cfg.value_coef * value_loss
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 if cfg.max_grad_norm > 0:

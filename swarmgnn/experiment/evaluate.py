@@ -11,6 +11,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from swarmgnn.algos.rollout import env_actions
 from swarmgnn.core.env import Observation, TeamEnv
 from swarmgnn.core.errors import ConfigError, RunError
 from swarmgnn.experiment.build import build_expert, build_policy_net, build_task, model_meta
@@ -31,14 +32,15 @@ def baselines(config: ExperimentConfig) -> tuple[str, ...]:
 
 def trained_policy(net: nn.Module) -> Policy:
     """The actions of a trained network: `net.act(graph, deterministic=True)` for a policy that has
-    `act` (an `ActorCritic`: argmax or the bounded mean), sampled instead in envs that say
+    `act` (an `ActorCritic`: argmax or the mean, clipped into a continuous action box), sampled instead in envs that say
     `sampled_policy = True` (a communication policy's mode is silence: its behaviour is its
     probabilities), else greedy argmax over the Q-values the network gives each robot (DQN)."""
 
     if hasattr(net, "act"):
 
         def act(obs: Observation, env: TeamEnv) -> Tensor:
-            return net.act(env.graph_builder(obs), deterministic=not getattr(env, "sampled_policy", False))
+            deterministic = not getattr(env, "sampled_policy", False)
+            return env_actions(net.act(env.graph_builder(obs), deterministic=deterministic), env)
 
         return act
 

@@ -45,6 +45,7 @@ from swarmgnn.models.few import log_softmax_few
 from swarmgnn.models.mlp import ACTIVATION_NAMES, activation, make_mlp
 
 _SCALAR = torch.Size()  # the default sample shape: one sample
+MEANS = ("tanh", "linear")  # how a Gaussian head's mean is bounded
 
 
 @dataclass
@@ -60,6 +61,10 @@ class HeadConfig(Config):
     - `state_std`: the Gaussian heads output each dimension's log-std too, tanh-bounded into
       `[min_log_std, max_log_std]` (the policies of the CNN-vs-GNN task-allocation paper output
       mean and std per action dimension), instead of one learned log-std per dimension.
+    - `mean`: the Gaussian's mean tanh-bounded into the action box (`tanh`), or the output layer's
+      value as it is (`linear`; what reaches the env is clipped into the box, as gym-flock's
+      policy is clipped by its env): a linear mean reaches the box's edge, where a saturating
+      expert acts, without the vanishing gradient of tanh there.
     """
 
     hidden: tuple[int, ...] = setting((), "widths of the MLP before the output layer (empty: none)", ge=1)
@@ -69,8 +74,11 @@ class HeadConfig(Config):
     min_log_std: float = setting(-5.0, "lower clamp of the learned log-std")
     max_log_std: float = setting(2.0, "upper clamp of the learned log-std")
     state_std: bool = setting(False, "Gaussian heads output the log-std per state (tanh-bounded), not one learned")
+    mean: str = setting("tanh", "Gaussian mean tanh-bounded into the box, or linear (clipped when sent)", choices=MEANS)
 
     def check(self, path: str) -> None:
+        if self.squash and self.mean != "tanh":
+            raise ConfigError(f"{path}.mean", "a squashed Gaussian's mean is its squashed sample's; allowed: tanh")
         if not self.min_log_std <= self.log_std_init <= self.max_log_std:
             raise ConfigError(f"{path}.log_std_init", "must lie in [min_log_std, max_log_std]")
         if self.state_std and not self.min_log_std < self.max_log_std:
@@ -232,7 +240,8 @@ class GaussianHead(ActionHead):
     log-std, or (`state_std`) a log-std output per robot `min + (max - min) * (tanh(s) + 1) / 2`,
     its output starting at `log_std_init` (the output layer's bias).
 
-    Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box), samples
+    Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box; `mean:
+    linear`: z itself), samples
     from `Independent(Normal(mean, std), 1)` may leave the box (the rollout clips what it sends
     to the env, the log-prob is of the unclipped sample); mode = the mean. With `squash`: a
     `SquashedNormal`, samples always inside the box; mode = the squashed mean.
@@ -243,7 +252,7 @@ class GaussianHead(ActionHead):
         self.low, self.high, self.squash = float(space.low), float(space.high), config.squash
         self.min_log_std, self.max_log_std = config.min_log_std, config.max_log_std
         self.trunk, width = _trunk(in_dim, config)
-        self.dim, self.state_std = space.dim, config.state_std
+        self.dim, self.state_std, self.linear_mean = space.dim, config.state_std, config.mean == "linear"
         if config.state_std:
             self.out = nn.Linear(width, 2 * space.dim)
             with torch.no_grad():  # tanh(s) at the bias gives log_std_init
@@ -264,7 +273,7 @@ class GaussianHead(ActionHead):
             std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(z)
         if self.squash:
             return SquashedNormal(z, std, self.low, self.high)
-        mean = self.low + (self.high - self.low) * (torch.tanh(z) + 1.0) / 2.0
+        mean = z if self.linear_mean else self.low + (self.high - self.low) * (torch.tanh(z) + 1.0) / 2.0
         return Independent(Normal(mean, std), 1)
 
     def mode(self, dist: Distribution) -> Tensor:
