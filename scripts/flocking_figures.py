@@ -4,6 +4,7 @@ python scripts/flocking_figures.py plots RUNS_DIR OUT_DIR       # cost vs K, set
 python scripts/flocking_figures.py gif RUN OUT.gif [--steps 400]  # learned policy vs local controller
 python scripts/flocking_figures.py table RUNS_DIR               # every evaluation, all metrics
 python scripts/flocking_figures.py summary RUNS_DIR             # the tables of flocking_delayed.md
+python scripts/flocking_figures.py cost-over-time RUN           # where the trained policy's cost accrues
 """
 
 from __future__ import annotations
@@ -362,6 +363,35 @@ def gif(run: Path, out: Path, steps: int, every: int, seed: int) -> None:
     imageio.mimsave(out, images, duration=0.1, loop=0)
 
 
+COST_TIMES = (10, 30, 50, 100, 200, 500, 1000)
+
+
+def cost_over_time(run: Path, episodes: int, seed: int) -> str:
+    """A Markdown table: the cost accrued by step t and the cost of step t, mean over `episodes`
+    1000-step episodes from the evaluation starts (`seed`), for the run's best checkpoint and the
+    centralized expert."""
+    config = load_run_config(run)
+    rows = ["| policy | " + " | ".join(f"by step {t}" for t in COST_TIMES) + " | cost of step 1000 |"]
+    rows.append("|---" * (len(COST_TIMES) + 2) + "|")
+    for name in ("trained", "flocking_central"):
+        env = build_task(config.task, seed=0, num_envs=episodes, max_steps=COST_TIMES[-1])
+        if name == "trained":
+            policy = trained_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
+        else:
+            policy = expert_policy(name, seed)
+        obs, costs = env.reset(seed=seed), []
+        with torch.no_grad():
+            for _ in range(COST_TIMES[-1]):
+                result = env.step(policy(obs, env))
+                obs = result.obs
+                costs.append(-result.info["team_reward"].double().mean())
+        per_step = torch.stack(costs)
+        accrued = per_step.cumsum(0)
+        cells = [f"{float(accrued[t - 1]):.1f}" for t in COST_TIMES] + [f"{float(per_step[-1]):.4f}"]
+        rows.append(f"| {LABELS.get(name, 'trained (best checkpoint)')} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command", required=True)
@@ -378,6 +408,10 @@ def main() -> None:
     t.add_argument("runs", type=Path)
     m = sub.add_parser("summary")
     m.add_argument("runs", type=Path)
+    c = sub.add_parser("cost-over-time")
+    c.add_argument("run", type=Path)
+    c.add_argument("--episodes", type=int, default=8)
+    c.add_argument("--seed", type=int, default=10_000)
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.command == "plots":
@@ -386,6 +420,8 @@ def main() -> None:
         print(tables(args.runs))
     elif args.command == "summary":
         print(summary(args.runs))
+    elif args.command == "cost-over-time":
+        print(cost_over_time(args.run, args.episodes, args.seed))
     else:
         gif(args.run, args.out, args.steps, args.every, args.seed)
 

@@ -3,7 +3,7 @@
 #
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
-#                                                       eval figures
+#                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -16,7 +16,10 @@
 # shorter regime of configs/flocking_k3.yaml (8 environments, 200-step episodes, 19,200 transitions);
 # k-sweep-short is cost vs K in that regime at r = 1.0 (2 seeds); stages longer-a/b run its learner on
 # 1000-step episodes for 20 rounds (K = 1, 3, 4, seed 0); wide-a/b (seeds 0, 1) train K = 3 at r = 1.0
-# in the shorter regime with a wider network, for 12 and for 36 rounds.
+# in the shorter regime with a wider network, for 12 and for 36 rounds. Stage `beyond` (not in the default
+# list) tries what imitation cannot reach: PPO from the imitated K = 3 policy (seed 0 of k-sweep-short) on
+# each robot's own share of the cost (configs/flocking_k3_ppo.yaml, and a variant with a larger step,
+# longer discount and a critic warm-up), and the shorter regime with an unbounded (linear) action mean.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -108,6 +111,22 @@ wide() {  # SEED: K = 3, r = 1.0 in the shorter regime with a 64-wide filter and
   evaluate "$RUNS/wide_long_k3_r1.0-seed$seed"
 }
 
+PPO_BIGGER=(learner.options.lr=3e-4 learner.options.clip=0.2 learner.options.gamma=0.995
+  learner.options.critic_warmup=40000)
+
+beyond() {  # PPO from the imitated K = 3, r = 1.0 policy of seed 0; the linear-mean head (seeds 0, 1)
+  train "short_k3_r1.0" 0 configs/flocking_k3.yaml task.options.levels=3
+  train "ppo_own_k3_r1.0" 0 configs/flocking_k3_ppo.yaml
+  train "ppo_own_b_k3_r1.0" 0 configs/flocking_k3_ppo.yaml "${PPO_BIGGER[@]}"
+  for seed in 0 1; do
+    train "short_lin_k3_r1.0" "$seed" configs/flocking_k3.yaml "model.options.head={mean: linear}"
+  done
+  for run in short_k3_r1.0-seed0 ppo_own_k3_r1.0-seed0 ppo_own_b_k3_r1.0-seed0 short_lin_k3_r1.0-seed0 \
+    short_lin_k3_r1.0-seed1; do
+    evaluate "$RUNS/$run"
+  done
+}
+
 evaluations() {
   for r in 1.0 0.5; do
     for k in 1 2 3 4; do
@@ -171,9 +190,10 @@ for stage in "${stages[@]}"; do
     longer-b) longer 0.5 ;;
     wide-a) wide 0 ;;
     wide-b) wide 1 ;;
+    beyond) beyond ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b beyond eval figures" >&2; exit 2 ;;
   esac
 done

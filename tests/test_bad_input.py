@@ -97,6 +97,8 @@ CASES = [
     _case("device_cuda_missing", f"{T} --out new --device cuda", "device", "cpu", skip=NO_CUDA),
     _case("init_from_missing", f"{T} --out new train.init_from=nowhere", "train.init_from"),
     _case("init_from_other_network", f"{T} --out new train.init_from=ckpt/other_model.pt", "train.init_from"),
+    _case("init_log_std_alone", f"{T} --out new train.init_log_std=-2", "train.init_log_std", "init_from"),
+    _case("init_log_std_no_gaussian", f"{T} --out new train.init_from=run train.init_log_std=-2", "train.init_log_std"),
     _case("dataset_missing", "train -c bc.yaml --out new learner.options.dataset=nope.pt", "learner.options.dataset"),
     _case(
         "dataset_not_a_dataset",
