@@ -32,9 +32,9 @@ def baselines(config: ExperimentConfig) -> tuple[str, ...]:
 
 def trained_policy(net: nn.Module) -> Policy:
     """The actions of a trained network: `net.act(graph, deterministic=True)` for a policy that has
-    `act` (an `ActorCritic`: argmax or the mean, clipped into a continuous action box), sampled instead in envs that say
-    `sampled_policy = True` (a communication policy's mode is silence: its behaviour is its
-    probabilities), else greedy argmax over the Q-values the network gives each robot (DQN)."""
+    `act` (an `ActorCritic`: argmax, or the mean clipped into a continuous action box), sampled
+    instead in envs that say `sampled_policy = True` (a communication policy's mode is silence: its
+    behaviour is its probabilities), else greedy argmax over the Q-values the network gives each robot (DQN)."""
 
     if hasattr(net, "act"):
 

@@ -78,7 +78,7 @@ class HeadConfig(Config):
 
     def check(self, path: str) -> None:
         if self.squash and self.mean != "tanh":
-            raise ConfigError(f"{path}.mean", "a squashed Gaussian's mean is its squashed sample's; allowed: tanh")
+            raise ConfigError(f"{path}.mean", "squash bounds the samples themselves; allowed with squash: tanh")
         if not self.min_log_std <= self.log_std_init <= self.max_log_std:
             raise ConfigError(f"{path}.log_std_init", "must lie in [min_log_std, max_log_std]")
         if self.state_std and not self.min_log_std < self.max_log_std:
@@ -240,10 +240,10 @@ class GaussianHead(ActionHead):
     log-std, or (`state_std`) a log-std output per robot `min + (max - min) * (tanh(s) + 1) / 2`,
     its output starting at `log_std_init` (the output layer's bias).
 
-    Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box; `mean:
-    linear`: z itself), samples
-    from `Independent(Normal(mean, std), 1)` may leave the box (the rollout clips what it sends
-    to the env, the log-prob is of the unclipped sample); mode = the mean. With `squash`: a
+    Without `squash`: mean `low + (high - low) * (tanh(z) + 1) / 2` (inside the box; with `mean:
+    linear`, z itself), samples from `Independent(Normal(mean, std), 1)` may leave the box (the
+    rollout clips what it sends to the env, the log-prob is of the unclipped sample); mode = the
+    mean. With `squash`: a
     `SquashedNormal`, samples always inside the box; mode = the squashed mean.
     """
 
