@@ -229,6 +229,24 @@ def test_own_reward_is_each_robots_deviation_and_averages_to_the_team_reward() -
     torch.testing.assert_close(own_result.info["team_reward"], team_result.info["team_reward"])
 
 
+def test_velocity_feature_levels_carry_the_neighbours_mean_velocity_of_the_step_before() -> None:
+    plain = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=2)
+    env = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=2, velocity_feature=True)
+    obs, plain_obs = env.reset(seed=3), plain.reset(seed=3)
+    assert obs["x"].shape == (2, 12, 16)
+    levels = obs["x"].view(2, 12, 2, 8)
+    torch.testing.assert_close(levels[:, :, 0, 6:], env.vel)
+    torch.testing.assert_close(levels[..., :6], plain_obs["x"].view(2, 12, 2, 6))
+    before = env.vel.clone()
+    action = torch.rand(2, 12, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    levels = env.step(action).obs["x"].view(2, 12, 2, 8)
+    src, dst = env.state()["comm_edges"]
+    flat = before.reshape(24, 2)
+    total = torch.zeros(24, 2).index_add_(0, dst, flat[src])
+    degree = torch.zeros(24).index_add_(0, dst, torch.ones(dst.numel())).clamp_min(1).unsqueeze(-1)
+    torch.testing.assert_close(levels[:, :, 1, 6:].reshape(24, 2), total / degree)
+
+
 def test_bad_settings_are_config_errors() -> None:
     with pytest.raises(ConfigError, match="task.options.speed"):
         make_task("point_flocking", num_envs=1, n_agents=10, speed=1.0)

@@ -46,7 +46,10 @@ class PointFlockingEnv:
     `[dvx, dx/d^4, dx/d^2, dvy, dy/d^4, dy/d^2]` (own minus neighbour's, summed over the
     neighbours strictly within `comm_radius` as gym-flock does, or averaged with
     `features="mean"`) passed through K levels of delayed aggregation (`swarmgnn.graphs.delayed`,
-    reset with each episode), and the positions (for the graph builder). States are float32, or
+    reset with each episode), and the positions (for the graph builder). With `velocity_feature`
+    each level also carries the robot's own velocity `[vx, vy]` (K*8 features): level k is then the
+    mean velocity of the robots k hops away, k steps old, an estimate of the team's mean velocity
+    that the relative features alone do not give (not in gym-flock; off by default). States are float32, or
     float64 with `dtype="float64"` (gym-flock computes in float64). Cost per step: var(vx) + var(vy)
     over the team. The reward `[B, N]` is minus the cost, the same for every robot (`reward="team"`),
     or each robot's own share of it (`reward="own"`): minus its squared deviation from the team's
@@ -65,7 +68,7 @@ class PointFlockingEnv:
         accel_scale: acceleration of action 1. max_steps: episode length.
         features: "sum" or "mean" over the neighbours. reset_scaling: "density" (start disc of
             radius sqrt(N / 10)) or "reference" (gym-flock's N^(1/4)); see `reset.py`.
-        dtype: "float32" or "float64". reward: "team" or "own" (above).
+        dtype: "float32" or "float64". reward: "team" or "own" (above). velocity_feature: above.
 
     The settings arrive checked: `make_task("point_flocking", ...)` parses them through
     `PointFlockingTask`, whose bounds and rules (N >= 3, radius topology) are the env's.
@@ -89,16 +92,19 @@ class PointFlockingEnv:
         reset_scaling: str = "density",
         dtype: str = "float32",
         reward: str = "team",
+        velocity_feature: bool = False,
     ) -> None:
         self.device = torch.device(device)
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.comm_radius, self.v_max, self.dt = float(comm_radius), float(v_max), float(dt)
         self.accel_scale, self.speed_limit, self.collision_dist = float(accel_scale), speed_limit, collision_dist
         self.features, self.reset_scaling, self.reward = features, reset_scaling, reward
+        self.velocity_feature = velocity_feature
         self.dtype = {"float32": torch.float32, "float64": torch.float64}[dtype]
         self.action_space = ContinuousActions(2, -1.0, 1.0)
         self.metric_names = METRICS
-        self.delay = DelayedAggregation(levels, num_envs, n_agents, OBS_DIM, self.device, dtype=self.dtype)
+        features_per_level = OBS_DIM + (2 if velocity_feature else 0)
+        self.delay = DelayedAggregation(levels, num_envs, n_agents, features_per_level, self.device, dtype=self.dtype)
         self.graph_builder = FlockingGraphBuilder(node_dim=self.delay.out_dim, comm_radius=self.comm_radius)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.pos = torch.zeros(num_envs, n_agents, 2, device=self.device, dtype=self.dtype)
@@ -197,8 +203,12 @@ class PointFlockingEnv:
     def _observe(self) -> Observation:
         self._edges = comm_edges(self.pos, self.comm_radius)
         self._sums = self._neighbour_sums()
+        return {"x": self.delay.step(self._local_features(), self._edges), "pos": self.pos}
+
+    def _local_features(self) -> Tensor:
+        """`[B, N, F]` level 0: the neighbour features, then the own velocity with `velocity_feature`."""
         x = aggregate(self._sums, self.features)
-        return {"x": self.delay.step(x, self._edges), "pos": self.pos}
+        return torch.cat([x, self.vel], dim=-1) if self.velocity_feature else x
 
     def step(self, actions: Tensor) -> StepResult:
         """Step all B environments with `actions [B, N, 2]` in [-1, 1]."""
@@ -261,7 +271,7 @@ class PointFlockingEnv:
         self._collisions[done] = 0.0
         self._edges = comm_edges(self.pos, self.comm_radius)
         self._sums = self._neighbour_sums()
-        return {"x": self.delay.restart(done, aggregate(self._sums, self.features)), "pos": self.pos}
+        return {"x": self.delay.restart(done, self._local_features()), "pos": self.pos}
 
 
 @dataclass
@@ -289,6 +299,7 @@ class PointFlockingTask(TaskConfig):
     reward: str = setting(
         "team", "every robot gets minus the team's cost, or minus its own velocity deviation", choices=REWARDS
     )
+    velocity_feature: bool = setting(False, "each level also carries the own velocity (K-hop mean velocities)")
 
     def check_task(self, spec: Any, path: str) -> None:
         if spec.topology != "radius":
