@@ -229,13 +229,15 @@ def test_own_reward_is_each_robots_deviation_and_averages_to_the_team_reward() -
     torch.testing.assert_close(own_result.info["team_reward"], team_result.info["team_reward"])
 
 
-def test_velocity_feature_levels_carry_the_neighbours_mean_velocity_of_the_step_before() -> None:
-    plain = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=2)
-    env = make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=2, velocity_feature=True)
+def test_velocity_feature_is_the_velocity_relative_to_the_neighbours_mean_of_the_step_before() -> None:
+    def make(**options):
+        return make_task("point_flocking", num_envs=2, n_agents=12, seed=0, max_steps=5, levels=2, **options)
+
+    plain, env = make(), make(velocity_feature=True)
     obs, plain_obs = env.reset(seed=3), plain.reset(seed=3)
     assert obs["x"].shape == (2, 12, 16)
     levels = obs["x"].view(2, 12, 2, 8)
-    torch.testing.assert_close(levels[:, :, 0, 6:], env.vel)
+    assert levels[:, :, 0, 6:].abs().max() == 0  # level 0: v_i - v_i
     torch.testing.assert_close(levels[..., :6], plain_obs["x"].view(2, 12, 2, 6))
     before = env.vel.clone()
     action = torch.rand(2, 12, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
@@ -244,7 +246,16 @@ def test_velocity_feature_levels_carry_the_neighbours_mean_velocity_of_the_step_
     flat = before.reshape(24, 2)
     total = torch.zeros(24, 2).index_add_(0, dst, flat[src])
     degree = torch.zeros(24).index_add_(0, dst, torch.ones(dst.numel())).clamp_min(1).unsqueeze(-1)
-    torch.testing.assert_close(levels[:, :, 1, 6:].reshape(24, 2), total / degree)
+    expected = env.vel.reshape(24, 2) - total / degree
+    torch.testing.assert_close(levels[:, :, 1, 6:].reshape(24, 2), expected)
+    # blind to a velocity the whole team shares: the same start with every velocity shifted
+    same, shifted = make(velocity_feature=True, dtype="float64"), make(velocity_feature=True, dtype="float64")
+    same.reset(seed=3), shifted.reset(seed=3)
+    state = same.get_state()
+    shifted.set_state({**state, "vel": state["vel"] + torch.tensor([2.0, -1.0], dtype=torch.float64)})
+    for _ in range(3):
+        a, b = same.step(action).obs["x"], shifted.step(action).obs["x"]
+    torch.testing.assert_close(a, b, atol=1e-9, rtol=1e-9)
 
 
 def test_bad_settings_are_config_errors() -> None:

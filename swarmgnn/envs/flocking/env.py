@@ -47,15 +47,17 @@ class PointFlockingEnv:
     neighbours strictly within `comm_radius` as gym-flock does, or averaged with
     `features="mean"`) passed through K levels of delayed aggregation (`swarmgnn.graphs.delayed`,
     reset with each episode), and the positions (for the graph builder). With `velocity_feature`
-    each level also carries the robot's own velocity `[vx, vy]` (K*8 features): level k is then the
-    mean velocity of the robots k hops away, k steps old, an estimate of the team's mean velocity
-    that the relative features alone do not give (not in gym-flock; off by default). States are float32, or
-    float64 with `dtype="float64"` (gym-flock computes in float64). Cost per step: var(vx) + var(vy)
-    over the team. The reward `[B, N]` is minus the cost, the same for every robot (`reward="team"`),
-    or each robot's own share of it (`reward="own"`): minus its squared deviation from the team's
-    mean velocity, `-|v_i - mean_j v_j|^2`, whose mean over the robots is minus the cost. A robot
-    that drifts away from the flock keeps paying its own deviation, which the team reward spreads
-    over all N robots.
+    each level k also carries `v_i - m_k` (K*8 features), the robot's velocity minus `m_k`, the
+    delayed aggregation of the velocities (the mean velocity of the robots k hops away, k steps
+    old; zero at level 0): the robot's velocity relative to a wider neighbourhood's than the
+    summed features give, still blind to a velocity the whole team shares (not in gym-flock; off
+    by default). States are float32, or float64 with `dtype="float64"` (gym-flock computes in
+    float64). Cost per step: var(vx) + var(vy) over the team. The reward `[B, N]` is minus the
+    cost, the same for every robot (`reward="team"`), or each robot's own share of it
+    (`reward="own"`): minus its squared deviation from the team's mean velocity,
+    `-|v_i - mean_j v_j|^2`, whose mean over the robots is minus the cost. A robot that drifts
+    away from the flock keeps paying its own deviation, which the team reward spreads over all N
+    robots.
 
     Metrics at episode ends (`info["metric/<name>"]`): `cost` (sum over steps),
     `final_velocity_variance`, `min_spacing` and `mean_spacing` (nearest-neighbour distances at
@@ -203,12 +205,23 @@ class PointFlockingEnv:
     def _observe(self) -> Observation:
         self._edges = comm_edges(self.pos, self.comm_radius)
         self._sums = self._neighbour_sums()
-        return {"x": self.delay.step(self._local_features(), self._edges), "pos": self.pos}
+        return {"x": self._relative(self.delay.step(self._local_features(), self._edges)), "pos": self.pos}
 
     def _local_features(self) -> Tensor:
         """`[B, N, F]` level 0: the neighbour features, then the own velocity with `velocity_feature`."""
         x = aggregate(self._sums, self.features)
         return torch.cat([x, self.vel], dim=-1) if self.velocity_feature else x
+
+    def _relative(self, levels: Tensor) -> Tensor:
+        """The observation `[B, N, K*F]` of the delayed levels: with `velocity_feature`, each level's
+        aggregated velocity `m_k` replaced by `v_i - m_k`, so no observation holds a velocity in the
+        world frame (a policy that saw one could stop every robot at one absolute velocity)."""
+        if not self.velocity_feature:
+            return levels
+        b, n = self.num_envs, self.n_agents
+        split = levels.view(b, n, -1, OBS_DIM + 2)
+        relative = torch.cat([split[..., :OBS_DIM], self.vel.unsqueeze(2) - split[..., OBS_DIM:]], dim=-1)
+        return relative.view(b, n, -1)
 
     def step(self, actions: Tensor) -> StepResult:
         """Step all B environments with `actions [B, N, 2]` in [-1, 1]."""
@@ -271,7 +284,7 @@ class PointFlockingEnv:
         self._collisions[done] = 0.0
         self._edges = comm_edges(self.pos, self.comm_radius)
         self._sums = self._neighbour_sums()
-        return {"x": self.delay.restart(done, self._local_features()), "pos": self.pos}
+        return {"x": self._relative(self.delay.restart(done, self._local_features())), "pos": self.pos}
 
 
 @dataclass
@@ -299,7 +312,7 @@ class PointFlockingTask(TaskConfig):
     reward: str = setting(
         "team", "every robot gets minus the team's cost, or minus its own velocity deviation", choices=REWARDS
     )
-    velocity_feature: bool = setting(False, "each level also carries the own velocity (K-hop mean velocities)")
+    velocity_feature: bool = setting(False, "each level also carries the velocity relative to the K-hop mean velocity")
 
     def check_task(self, spec: Any, path: str) -> None:
         if spec.topology != "radius":
