@@ -206,25 +206,31 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines)
 
 
-STAGES = ("bc", "dagger", "dagger2")  # cloned, then each DAgger round (run folder prefixes)
+STAGES = ("bc", "dagger", "dagger2", "dagger3")  # cloned, then each DAgger round (run folder prefixes)
 
 
 def linear_dagger_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
-    """GN-Linear at K = 19 per training seed: cloned, after one DAgger round and after the second,
-    and the last over the OR-Tools expert's reward on the same episodes."""
+    """GN-Linear at K = 19 per training seed: cloned, after each DAgger round, and each round's
+    reward over the OR-Tools expert's on the same episodes; the last row, means over the seeds."""
     expert = _stats(root, "bc_mlp_K19", "vrp_ortools", "vrp_ortools")
-    lines = ["| seed | BC | DAgger round 1 | DAgger round 2 | round 2 / OR-Tools |", "|---|---|---|---|---|"]
-    finals = []
+    rounds = len(STAGES) - 1
+    head = ["seed", "BC", *(f"DAgger round {r}" for r in range(1, rounds + 1))]
+    head += [f"round {r} / OR-Tools" for r in range(2, rounds + 1)]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    finals: dict[str, list[float]] = {stage: [] for stage in STAGES[2:]}
     for seed in seeds:
         stats = [_stats(root, _seeded(f"{stage}_linear_K19", seed), "best", "trained") for stage in STAGES]
-        final = stats[-1]
-        ratio = "-"
-        if final and expert:
-            finals.append(final["team_return"]["mean"])
-            ratio = f"{final['team_return']['mean'] / expert['team_return']['mean']:.3f}"
-        lines.append(f"| {seed} | " + " | ".join(_cell(cell) for cell in stats) + f" | {ratio} |")
-    if finals:
-        lines.append(f"| over seeds | | | {over_seeds(finals, places=1, each=False)} | |")
+        ratios = []
+        for stage, final in zip(STAGES[2:], stats[2:], strict=True):
+            if final and expert:
+                finals[stage].append(final["team_return"]["mean"])
+                ratios.append(f"{final['team_return']['mean'] / expert['team_return']['mean']:.3f}")
+            else:
+                ratios.append("-")
+        lines.append(f"| {seed} | " + " | ".join(_cell(cell) for cell in stats) + " | " + " | ".join(ratios) + " |")
+    means = [over_seeds(values, places=1, each=False) if values else "" for values in finals.values()]
+    if any(means):
+        lines.append("| over seeds | | | " + " | ".join(means) + " |" + " |" * len(means))
     return "\n".join(lines)
 
 

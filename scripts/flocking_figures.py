@@ -5,6 +5,7 @@ python scripts/flocking_figures.py gif RUN OUT.gif [--steps 400]  # learned poli
 python scripts/flocking_figures.py table RUNS_DIR               # every evaluation, all metrics
 python scripts/flocking_figures.py summary RUNS_DIR             # the tables of flocking_delayed.md
 python scripts/flocking_figures.py cost-over-time RUN           # where the trained policy's cost accrues
+python scripts/flocking_figures.py cost-vs-k-vel RUNS_DIR OUT.png  # cost vs K with velocity_feature
 """
 
 from __future__ import annotations
@@ -56,11 +57,13 @@ SCALINGS = {"density": "start disc sqrt(N/10) (fixed density)", "reference": "st
 
 
 SHORT_SWEEP = "short_k{k}_r1.0"  # cost vs K at r = 1.0 in the shorter regime (configs/flocking_k3.yaml)
+VEL_SWEEPS = {"1.0": "vel_k{k}_r1.0", "0.5": "vel_k{k}_r0.5"}  # the shorter regime with velocity_feature
 
 
-def k_sweep(runs: Path, radius: str, stem: str | None = None) -> dict[str, list]:
+def k_sweep(runs: Path, radius: str, stem: str | None = None, expert_stem: str | None = None) -> dict[str, list]:
     """Per K: each seed's trained policy (cost, connected share) of the runs `stem` (default: the radius's
-    sweep), and the experts' at the radius (evaluated in that sweep's K = 3, seed 0 run)."""
+    sweep), and the experts' at the radius (evaluated in the K = 3, seed 0 run of `expert_stem`,
+    default the radius's sweep)."""
     table: dict[str, list] = {"K": [], "seeds": [], "connected": [], "mean": []}
     stem = stem or SWEEPS[radius]
     for k in (1, 2, 3, 4):
@@ -71,22 +74,23 @@ def k_sweep(runs: Path, radius: str, stem: str | None = None) -> dict[str, list]
         table["seeds"].append(costs)
         table["connected"].append([_connected(r, "trained") for r in results])
         table["mean"].append(float(np.mean([c[0] for c in costs])) if costs else float("nan"))
-    base = runs / (SWEEPS[radius].format(k=3) + "-seed0") / "eval"
+    base = runs / ((expert_stem or SWEEPS[radius]).format(k=3) + "-seed0") / "eval"
     for name in EXPERTS:
         path = base / f"{name}.json"
         table[name] = [_cost(_eval(path), name), _connected(_eval(path), name)] if path.exists() else None
     return table
 
 
-def plots(runs: Path, out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, len(SWEEPS), figsize=(9, 3.5), dpi=110, sharey=True)
+def cost_vs_k_figure(runs: Path, sweeps: dict[str, str], own_experts: bool, path: Path, label: str) -> None:
+    """Cost vs K per radius (`sweeps`: radius -> run stem): each seed, the mean over seeds, and the
+    experts (evaluated in the stem's own K = 3, seed 0 run with `own_experts`, else the radius's sweep)."""
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(9, 3.5), dpi=110, sharey=True)
     colours = {"flocking_central": "tab:green", "flocking_local": "tab:red"}
-    for ax, radius in zip(axes, SWEEPS, strict=True):
-        table = k_sweep(runs, radius)
+    for ax, (radius, stem) in zip(axes, sweeps.items(), strict=True):
+        table = k_sweep(runs, radius, stem, expert_stem=stem if own_experts else None)
         for k, costs in zip(table["K"], table["seeds"], strict=True):
             ax.scatter([k] * len(costs), [c[0] for c in costs], color="tab:blue", s=18, zorder=3)
-        ax.plot(table["K"], table["mean"], color="tab:blue", marker="o", label="delayed filter (DAgger), mean of seeds")
+        ax.plot(table["K"], table["mean"], color="tab:blue", marker="o", label=f"{label}, mean of seeds")
         for name in EXPERTS:
             if table[name] is not None:
                 ax.axhline(table[name][0][0], color=colours[name], linestyle="--", label=LABELS[name])
@@ -97,8 +101,13 @@ def plots(runs: Path, out: Path) -> None:
     axes[0].set_ylabel("episode cost (1000 steps)")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "flocking_cost_vs_k.png")
+    fig.savefig(path)
     plt.close(fig)
+
+
+def plots(runs: Path, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    cost_vs_k_figure(runs, SWEEPS, False, out / "flocking_cost_vs_k.png", "delayed filter (DAgger)")
 
     rows = settings_rows(runs)
     if rows:
@@ -197,6 +206,9 @@ def summary(runs: Path) -> str:
     for radius in SWEEPS:
         lines += [f"### r = {radius}", "", *_k_table(k_sweep(runs, radius)), ""]
     lines += ["### r = 1.0, shorter regime", "", *_k_table(k_sweep(runs, "1.0", SHORT_SWEEP)), ""]
+    for radius, stem in VEL_SWEEPS.items():
+        table = k_sweep(runs, radius, stem, expert_stem=stem)
+        lines += [f"### r = {radius}, shorter regime with velocity_feature", "", *_k_table(table), ""]
     lines += [
         "### K = 3, seed 0: one environment (the original) against 8 episodes side by side",
         "",
@@ -408,6 +420,9 @@ def main() -> None:
     t.add_argument("runs", type=Path)
     m = sub.add_parser("summary")
     m.add_argument("runs", type=Path)
+    v = sub.add_parser("cost-vs-k-vel")
+    v.add_argument("runs", type=Path)
+    v.add_argument("out", type=Path)
     c = sub.add_parser("cost-over-time")
     c.add_argument("run", type=Path)
     c.add_argument("--episodes", type=int, default=8)
@@ -420,6 +435,8 @@ def main() -> None:
         print(tables(args.runs))
     elif args.command == "summary":
         print(summary(args.runs))
+    elif args.command == "cost-vs-k-vel":
+        cost_vs_k_figure(args.runs, VEL_SWEEPS, True, args.out, "delayed filter + velocity levels (DAgger)")
     elif args.command == "cost-over-time":
         print(cost_over_time(args.run, args.episodes, args.seed))
     else:

@@ -3,7 +3,7 @@
 #
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
-#                                                       beyond eval figures
+#                                                       k-sweep-vel beyond eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -20,6 +20,9 @@
 # list) tries what imitation cannot reach: PPO from the imitated K = 3 policy (seed 0 of k-sweep-short) on
 # each robot's own share of the cost (configs/flocking_k3_ppo.yaml, and a variant with a larger step,
 # longer discount and a critic warm-up), and the shorter regime with an unbounded (linear) action mean.
+# Stage `k-sweep-vel` is cost vs K (1..4, seeds 0 and 1, r = 1.0 and 0.5) in the shorter regime with
+# `velocity_feature` (each level also carries the robot's velocity relative to the aggregated mean
+# velocity), the experts evaluated in its K = 3, seed 0 runs.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -111,6 +114,20 @@ wide() {  # SEED: K = 3, r = 1.0 in the shorter regime with a 64-wide filter and
   evaluate "$RUNS/wide_long_k3_r1.0-seed$seed"
 }
 
+VEL=(task.options.velocity_feature=true model.options.actor.level_features=8)
+
+k_sweep_vel() {  # K = 1..4, seeds 0 and 1, r = 1.0 and 0.5, the shorter regime with the relative velocity levels
+  for r in 1.0 0.5; do
+    for k in 1 2 3 4; do
+      for seed in 0 1; do
+        local run="$RUNS/vel_k${k}_r$r-seed$seed"
+        train "vel_k${k}_r$r" "$seed" configs/flocking_k3.yaml task.options.levels="$k" task.comm_range="$r" "${VEL[@]}"
+        if [ "$k$seed" = 30 ]; then evaluate "$run" experts; else evaluate "$run"; fi
+      done
+    done
+  done
+}
+
 PPO_BIGGER=(learner.options.lr=3e-4 learner.options.clip=0.2 learner.options.gamma=0.995
   learner.options.critic_warmup=40000)
 
@@ -191,9 +208,10 @@ for stage in "${stages[@]}"; do
     wide-a) wide 0 ;;
     wide-b) wide 1 ;;
     beyond) beyond ;;
+    k-sweep-vel) k_sweep_vel ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel beyond eval figures" >&2; exit 2 ;;
   esac
 done
