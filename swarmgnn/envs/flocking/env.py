@@ -219,7 +219,7 @@ class PointFlockingEnv:
         if not self.velocity_feature:
             return levels
         b, n = self.num_envs, self.n_agents
-        split = levels.view(b, n, -1, OBS_DIM + 2)
+        split = levels.view(b, n, -1, self.delay.features)
         relative = torch.cat([split[..., :OBS_DIM], self.vel.unsqueeze(2) - split[..., OBS_DIM:]], dim=-1)
         return relative.view(b, n, -1)
 
