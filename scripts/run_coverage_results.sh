@@ -22,6 +22,10 @@
 #            waypoints): the same record + train + eval for GN-MLP at K = EXPLORE_K (default 9).
 # zero-shot: the K = ZERO_K (default 9) GN-MLP policies with 100 robots on the whole map (perimeter 12: 5,659
 #            waypoints), coverage and exploration, 10 episodes, beside greedy and the PyVRP expert at the same K.
+# mixed:     GN-MLP at K = ZERO_K cloned from teams of 4, 6, 8 and 10 robots at once (4,000 expert states of each,
+#            runs/coverage/data/vrp_ortools_K<K>_n<N>.pt; 16,000 in all, as the 4-robot dataset), beside the same
+#            model cloned from the 16,000 4-robot states; both on the 4-robot windows and zero-shot with 100
+#            robots on the whole map (not in the default list).
 # timing:    scripts/coverage_timing.py: seconds per episode alone (one environment) of each policy vs K.
 # seeds:     for each seed in SEEDS (default "1"), the train stage again with that training seed (the same
 #            datasets: only the initialization and the order of the Adam batches change), to
@@ -137,6 +141,24 @@ stage_zero-shot() {
   # The VRP expert on the whole map: PyVRP only (OR-Tools takes about 25 s a step there with 100 robots).
   evaluate "$RUNS/bc_mlp_K$ZERO_K" full_map_n100_vrp_pyvrp --policy vrp_pyvrp --no-baselines "${map[@]}"
   evaluate "$RUNS/explore_mlp_K$EXPLORE_K" full_map_n100_vrp_pyvrp --policy vrp_pyvrp --no-baselines "${map[@]}"
+}
+
+stage_mixed() {
+  local k=$ZERO_K files=() map=(--agents 100 --episodes 10 --set task.options.window=1.0 --set task.options.perimeter=12)
+  record "$RUNS/data/vrp_ortools_K$k.pt" "$k"
+  for n in 4 6 8 10; do
+    local file="$RUNS/data/vrp_ortools_K${k}_n$n.pt"
+    [ -f "$file" ] || $SG record-expert --config $CONFIG --expert vrp_ortools --transitions 4000 -o "$file" \
+      task.options.horizon="$k" task.n_agents="$n"
+    files+=("$file")
+  done
+  local mixed="$RUNS/bc_mlp_K${k}_n4-10"
+  train "$RUNS/bc_mlp_K$k" "$k" mlp "$RUNS/data/vrp_ortools_K$k.pt"
+  train "$mixed" "$k" mlp "[$(IFS=,; echo "${files[*]}")]"
+  for run in "$RUNS/bc_mlp_K$k" "$mixed"; do
+    evaluate "$run" best
+    evaluate "$run" full_map_n100 "${map[@]}"
+  done
 }
 
 stage_seeds() {

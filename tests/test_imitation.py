@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch import Tensor
 
-from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
+from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, TeamSizeBuffers, record_expert
 from swarmgnn.algos.imitation import BC, BCConfig, DAgger, DAggerConfig, beta_schedule, imitation_loss
 from swarmgnn.core.config import parse_config
 from swarmgnn.core.errors import ConfigError
@@ -124,6 +124,69 @@ def test_dataset_errors_name_the_field(tmp_path) -> None:
         BC(env, policy_for(env), BCConfig(), dataset=wrong)
 
 
+def sized_dataset(n: int, rows: int) -> ExpertDataset:
+    """`rows` states of an `n`-robot team; observation `x [rows, n, 1]` and labels hold the row id."""
+    ids = torch.arange(rows)
+    return ExpertDataset(
+        {"x": ids.float().view(-1, 1, 1).expand(rows, n, 1), "step": ids},
+        ids.unsqueeze(-1).expand(rows, n),
+        ids,
+        torch.zeros(0),
+    )
+
+
+def test_team_size_buffers_draw_each_minibatch_from_one_size_in_proportion() -> None:
+    buffers = TeamSizeBuffers()
+    buffers.fill([sized_dataset(3, 30), sized_dataset(5, 10), sized_dataset(3, 20)])
+    assert buffers.team_sizes == [3, 5] and len(buffers) == 60
+    assert len(buffers.rings[3]) == 50 and len(buffers.rings[5]) == 10  # same-size datasets joined
+    generator = torch.Generator().manual_seed(0)
+    sizes = []
+    for _ in range(600):
+        obs, actions = buffers.sample(8, generator)
+        n = actions.shape[1]
+        assert obs["x"].shape == (8, n, 1) and torch.equal(obs["x"][..., 0].long(), actions)  # rows stay together
+        sizes.append(n)
+    share = sizes.count(5) / len(sizes)
+    assert 0.11 < share < 0.23, share  # 10 of 60 rows hold 5 robots
+    # Restored from its own state, and from a single `LabelBuffer`'s state (one size).
+    restored = TeamSizeBuffers()
+    restored.load_state_dict(buffers.state_dict())
+    assert restored.team_sizes == [3, 5] and len(restored) == 60
+    assert torch.equal(restored.rings[5].storage["actions"], buffers.rings[5].storage["actions"])
+    single = LabelBuffer(capacity=12)
+    single.add_dataset(sized_dataset(4, 7))
+    restored.load_state_dict(single.state_dict())
+    assert restored.team_sizes == [4] and len(restored) == 7
+    assert restored.sample(5, generator)[1].shape == (5, 4)
+
+
+def test_bc_learns_from_datasets_of_other_team_sizes(tmp_path) -> None:
+    env = small_t1(num_envs=4, n_agents=3, max_steps=5)
+    files = []
+    for n in (3, 5):
+        other = small_t1(num_envs=4, n_agents=n, max_steps=5)
+        files.append(tmp_path / f"expert_n{n}.pt")
+        record_expert(other, GoalSeekingExpert(other.action_space), transitions=24, seed=n).save(files[-1])
+    config = parse_config(BCConfig, {"dataset": [str(f) for f in files], "batch_size": 6, "updates_per_step": 8}, "learner.options")
+    assert config.dataset == tuple(str(f) for f in files)
+    bc = BC(env, policy_for(env), config)
+    assert bc.buffer.team_sizes == [3, 5] and bc.expert_labels == 48
+    bc.start(0)
+    stats = bc.iterate()  # 8 gradient steps on minibatches of 3 and of 5 robots, then a 3-robot step
+    assert stats.loss is not None and bc.updates == 8
+    resumed = BC(env, policy_for(env), config)
+    resumed.load_state_dict(bc.state_dict())
+    assert resumed.buffer.team_sizes == [3, 5] and resumed.updates == 8
+    # Another task's dataset still does not fit, whatever its size; an empty list is refused.
+    other = make_task("obstacle_avoidance", num_envs=2, n_agents=5, max_steps=5, seed=0)
+    wrong = record_expert(other, GoalSeekingExpert(other.action_space), transitions=10, seed=0)
+    with pytest.raises(ConfigError, match="of 5 robots do not match"):
+        BC(env, policy_for(env), BCConfig(), dataset=[wrong])
+    with pytest.raises(ConfigError, match="learner.options.dataset: an empty list"):
+        BC(env, policy_for(env), parse_config(BCConfig, {"dataset": []}, "learner.options"))
+
+
 # --- behaviour cloning -------------------------------------------------------------------
 
 
@@ -170,7 +233,7 @@ def test_bc_records_its_dataset_from_the_expert_when_no_file_is_given() -> None:
     )
     bc.start(0)
     assert bc.expert_labels == 40 and len(bc.buffer) == 40
-    assert bool((bc.buffer.storage["actions"] == 7).all())
+    assert bool((bc.buffer.rings[3].storage["actions"] == 7).all())
     stats = bc.iterate()
     assert stats.values["expert_labels"] == 40 and stats.loss is not None
 

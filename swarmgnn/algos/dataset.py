@@ -152,3 +152,64 @@ class LabelBuffer(TensorRing):
         """`batch_size` rows drawn uniformly with replacement: (`obs {key: [M, ...]}`, `actions [M, ...]`)."""
         picked = self.draw(batch_size, generator)
         return split_prefix(picked, "obs/"), picked["actions"]
+
+
+class TeamSizeBuffers:
+    """Labelled states of one or more team sizes: a `LabelBuffer` per team size N.
+
+    Rows of different N cannot share a tensor (`[M, N, ...]`), so each size keeps its own ring and
+    `sample` draws each minibatch from one size, picked with probability proportional to its rows:
+    every gradient step sees graphs of equal N, and over many steps each row is equally likely.
+    The team size of a row is its action's second axis (`[M, N]` or `[M, N, A]`).
+    """
+
+    def __init__(self, device: torch.device | str = "cpu") -> None:
+        self.device = torch.device(device)
+        self.rings: dict[int, LabelBuffer] = {}
+
+    def fill(self, datasets: list[ExpertDataset]) -> None:
+        """Hold exactly the rows of `datasets`, one ring per team size (datasets of one size joined)."""
+        by_size: dict[int, list[ExpertDataset]] = {}
+        for dataset in datasets:
+            by_size.setdefault(int(dataset.actions.shape[1]), []).append(dataset)
+        self.rings = {}
+        for n, group in sorted(by_size.items()):
+            ring = self.rings[n] = LabelBuffer(sum(len(d) for d in group), self.device)
+            for dataset in group:
+                ring.add_dataset(dataset)
+
+    @property
+    def team_sizes(self) -> list[int]:
+        return sorted(self.rings)
+
+    def __len__(self) -> int:
+        return sum(len(ring) for ring in self.rings.values())
+
+    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> tuple[Observation, Tensor]:
+        """`batch_size` rows of one team size, the size drawn in proportion to its rows, the rows
+        uniformly with replacement: (`obs {key: [M, ...]}`, `actions [M, N, ...]`)."""
+        sizes = self.team_sizes
+        if not sizes:
+            raise RuntimeError("sampling from an empty buffer")
+        if len(sizes) == 1:  # no draw: one size samples exactly as a single `LabelBuffer`
+            return self.rings[sizes[0]].sample(batch_size, generator)
+        rows = torch.tensor([len(self.rings[n]) for n in sizes], dtype=torch.float)
+        pick = int(torch.multinomial(rows, 1, generator=generator))
+        return self.rings[sizes[pick]].sample(batch_size, generator)
+
+    def state_dict(self) -> dict[str, object]:
+        """`{"sizes": {N: ring state}}` (see `TensorRing.state_dict`)."""
+        return {"sizes": {n: ring.state_dict() for n, ring in self.rings.items()}}
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        """Restore from `state_dict`, or from a single `LabelBuffer`'s state (one team size)."""
+        if "sizes" in state:
+            rings: dict[int, dict[str, object]] = state["sizes"]  # type: ignore[assignment]
+        else:
+            actions: Tensor = state["storage"]["actions"]  # type: ignore[index]
+            rings = {int(actions.shape[1]): state}
+        self.rings = {}
+        for n, ring_state in rings.items():
+            ring = LabelBuffer(max(1, int(ring_state["size"])), self.device)  # type: ignore[arg-type]
+            ring.load_state_dict(ring_state)
+            self.rings[int(n)] = ring

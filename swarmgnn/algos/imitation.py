@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 from torch.distributions import Distribution
 
-from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, record_expert
+from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, TeamSizeBuffers, record_expert
 from swarmgnn.algos.optim import MAX_COUNT, OPTIMIZER_NAMES, make_optimizer
 from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.config import parse_config, setting
@@ -73,16 +73,23 @@ def beta_schedule(rounds: int, start: float, decay: float, floor: float) -> floa
 
 
 class _Imitation(Learner):
-    """What BC and DAgger share: the optimizer, gradient steps on a `LabelBuffer`, acting, counters."""
+    """What BC and DAgger share: the optimizer, gradient steps on a label buffer (a `LabelBuffer`, or
+    BC's `TeamSizeBuffers`), acting, counters."""
 
     log_keys: tuple[str, ...] = ("expert_labels", "accuracy", "mse", "beta")  # logged by the training loop
 
-    def __init__(self, env: TeamEnv, policy: nn.Module, config: BCConfig | DAggerConfig, capacity: int) -> None:
+    def __init__(
+        self,
+        env: TeamEnv,
+        policy: nn.Module,
+        config: BCConfig | DAggerConfig,
+        buffer: LabelBuffer | TeamSizeBuffers,
+    ) -> None:
         self.env = env
         self.policy = policy
         self.config = config
         self.optimizer = make_optimizer(config.optimizer, policy.parameters(), config.lr)
-        self.buffer = LabelBuffer(capacity, env.device)
+        self.buffer = buffer
         self.generator = torch.Generator()
         self.transitions = 0
         self.updates = 0
@@ -169,8 +176,10 @@ class _Imitation(Learner):
 class BCConfig(LearnerConfig):
     """Behaviour-cloning settings.
 
-    - `dataset`: a file written by `swarmgnn record-expert`; when null, `record_transitions`
-      states are recorded at `start` from the expert named by `expert` (the wiring builds it).
+    - `dataset`: a file written by `swarmgnn record-expert`, or a list of them, which may hold
+      other team sizes than the task's (each gradient step draws its minibatch from one size:
+      `TeamSizeBuffers`); when null, `record_transitions` states are recorded at `start` from the
+      expert named by `expert` (the wiring builds it). The task's own size acts and validates.
     - Each `iterate()` runs `updates_per_step` gradient steps on minibatches of `batch_size`
       dataset rows, then one batched env step of the policy's own actions (`learner_action`:
       its mode or a sample), so training logs the cloned policy's episode returns.
@@ -180,7 +189,9 @@ class BCConfig(LearnerConfig):
     description: ClassVar[str] = "behaviour cloning from a recorded expert dataset (NLL / MSE)"
     expert_fields: ClassVar[tuple[str, ...]] = ("expert",)
 
-    dataset: str | None = setting(None, "dataset file from `swarmgnn record-expert` (null: record one from expert)")
+    dataset: str | tuple[str, ...] | None = setting(
+        None, "dataset file(s) from `swarmgnn record-expert`, any team sizes (null: record one from expert)"
+    )
     expert: str | None = setting(None, "expert that records the dataset at start when no file is given")
     record_transitions: int = setting(10_000, "states to record when no file is given", ge=1, le=MAX_COUNT)
     batch_size: int = setting(256, "dataset rows per gradient step", ge=1, le=MAX_COUNT)
@@ -208,7 +219,8 @@ class BC(_Imitation):
             monitor the policy).
         policy: a `GraphPolicy` module.
         expert: needed only when no dataset file is given (the dataset is recorded at `start`).
-        dataset: an `ExpertDataset` to use instead of the config's file (e.g. from tests).
+        dataset: an `ExpertDataset`, or a list of them, to use instead of the config's files (e.g.
+            from tests).
     """
 
     def __init__(
@@ -217,37 +229,53 @@ class BC(_Imitation):
         policy: nn.Module,
         config: BCConfig,
         expert: Expert | None = None,
-        dataset: ExpertDataset | None = None,
+        dataset: ExpertDataset | list[ExpertDataset] | None = None,
     ) -> None:
         if dataset is None:  # a dataset object stands in for the file or the expert
             config = parse_config(BCConfig, config, "learner.options")
-        if dataset is None and config.dataset is not None:
-            dataset = ExpertDataset.load(config.dataset, field="learner.options.dataset")
-        if dataset is None and expert is None:
+        datasets = [dataset] if isinstance(dataset, ExpertDataset) else dataset
+        if datasets is None and config.dataset is not None:
+            files = [config.dataset] if isinstance(config.dataset, str) else list(config.dataset)
+            if not files:
+                raise ConfigError("learner.options.dataset", "an empty list: give one file or more, or null")
+            datasets = [ExpertDataset.load(f, field="learner.options.dataset") for f in files]
+        if datasets is None and expert is None:
             raise ConfigError("learner.options.expert", "no dataset and no expert object was given to BC")
-        self.dataset = dataset
         self.expert = expert
-        size = len(dataset) if dataset is not None else config.record_transitions
-        super().__init__(env, policy, config, capacity=size)
-        if dataset is not None:
-            self._fill(dataset)
+        super().__init__(env, policy, config, buffer=TeamSizeBuffers(env.device))
+        if datasets is not None:
+            self._fill(datasets)
 
-    def _fill(self, dataset: ExpertDataset) -> None:
+    def _fill(self, datasets: list[ExpertDataset]) -> None:
+        probe = self.env.reset(seed=0)
+        for dataset in datasets:
+            self._check(dataset, probe)
+        self.buffer.fill(datasets)
+        self.expert_labels = len(self.buffer)
+
+    def _check(self, dataset: ExpertDataset, probe: Observation) -> None:
+        """`dataset`'s observations are the task's, but for the team size: axis 1 of a key whose
+        axis 1 is the robots' in the task's observation may hold the dataset's team size."""
         if len(dataset) == 0:
             raise ConfigError("learner.options.dataset", "the dataset is empty")
-        probe = self.env.reset(seed=0)
-        if set(dataset.obs) != set(probe) or any(dataset.obs[k].shape[1:] != probe[k].shape[1:] for k in probe):
-            shapes = {k: tuple(v.shape[1:]) for k, v in dataset.obs.items()}
-            wanted = {k: tuple(v.shape[1:]) for k, v in probe.items()}
-            raise ConfigError("learner.options.dataset", f"observations {shapes} do not match the task's {wanted}")
-        self.buffer.add_dataset(dataset)
-        self.expert_labels = len(dataset)
+        n_task, n_data = self.env.n_agents, int(dataset.actions.shape[1])
+
+        def expected(shape: torch.Size) -> tuple[int, ...]:
+            if len(shape) > 1 and shape[1] == n_task:
+                return (n_data, *shape[2:])
+            return tuple(shape[1:])
+
+        shapes = {k: tuple(v.shape[1:]) for k, v in dataset.obs.items()}
+        if set(shapes) != set(probe) or any(shapes[k] != expected(probe[k].shape) for k in probe):
+            wanted = {k: expected(v.shape) for k, v in probe.items()}
+            raise ConfigError(
+                "learner.options.dataset", f"observations {shapes} of {n_data} robots do not match the task's {wanted}"
+            )
 
     def start(self, seed: int) -> None:
         if len(self.buffer) == 0:  # not from a file, not resumed: record now
             assert self.expert is not None
-            self.dataset = record_expert(self.env, self.expert, self.config.record_transitions, seed)
-            self._fill(self.dataset)
+            self._fill([record_expert(self.env, self.expert, self.config.record_transitions, seed)])
         super().start(seed)
 
     def iterate(self) -> IterationStats:
@@ -329,7 +357,7 @@ class DAgger(_Imitation):
         config = parse_config(DAggerConfig, config, "learner.options")
         if expert is None:
             raise ConfigError("learner.options.expert", "DAgger needs an expert object (name one in learner.expert)")
-        super().__init__(env, policy, config, capacity=config.buffer_size)
+        super().__init__(env, policy, config, buffer=LabelBuffer(config.buffer_size, env.device))
         self.expert = expert
         self.rounds = 0
         self.round_step = 0
