@@ -168,7 +168,9 @@ def test_bc_learns_from_datasets_of_other_team_sizes(tmp_path) -> None:
         other = small_t1(num_envs=4, n_agents=n, max_steps=5)
         files.append(tmp_path / f"expert_n{n}.pt")
         record_expert(other, GoalSeekingExpert(other.action_space), transitions=24, seed=n).save(files[-1])
-    config = parse_config(BCConfig, {"dataset": [str(f) for f in files], "batch_size": 6, "updates_per_step": 8}, "learner.options")
+    config = parse_config(
+        BCConfig, {"dataset": [str(f) for f in files], "batch_size": 6, "updates_per_step": 8}, "learner.options"
+    )
     assert config.dataset == tuple(str(f) for f in files)
     bc = BC(env, policy_for(env), config)
     assert bc.buffer.team_sizes == [3, 5] and bc.expert_labels == 48
