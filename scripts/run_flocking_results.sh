@@ -3,7 +3,7 @@
 #
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
-#                                                       k-sweep-vel beyond eval figures
+#                                                       k-sweep-vel k-sweep-vel-long beyond eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -22,7 +22,8 @@
 # longer discount and a critic warm-up), and the shorter regime with an unbounded (linear) action mean.
 # Stage `k-sweep-vel` is cost vs K (1..4, seeds 0 and 1, r = 1.0 and 0.5) in the shorter regime with
 # `velocity_feature` (each level also carries the robot's velocity relative to the aggregated mean
-# velocity), the experts evaluated in its K = 3, seed 0 runs.
+# velocity), the experts evaluated in its K = 3, seed 0 runs. Stage `k-sweep-vel-long` (not in the default list)
+# trains the velocity levels in the original regime: r = 0.5 with K = 4 and 1 (seeds 0, 1), r = 1.0 with K = 6.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -128,6 +129,19 @@ k_sweep_vel() {  # K = 1..4, seeds 0 and 1, r = 1.0 and 0.5, the shorter regime 
   done
 }
 
+k_sweep_vel_long() {  # the velocity levels in the original regime: r = 0.5, K = 4 and 1, seeds 0 and 1; r = 1.0, K = 6, seed 0
+  for k in 4 1; do
+    for seed in 0 1; do
+      train "corl19x8_vel_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
+      evaluate "$RUNS/corl19x8_vel_k${k}_r0.5-seed$seed"
+    done
+  done
+  train corl19x8_vel_k6_r1.0 0 configs/flocking_corl19.yaml task.options.levels=6 task.comm_range=1.0 \
+    "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
+  evaluate "$RUNS/corl19x8_vel_k6_r1.0-seed0"
+}
+
 PPO_BIGGER=(learner.options.lr=3e-4 learner.options.clip=0.2 learner.options.gamma=0.995
   learner.options.critic_warmup=40000)
 
@@ -209,9 +223,10 @@ for stage in "${stages[@]}"; do
     wide-b) wide 1 ;;
     beyond) beyond ;;
     k-sweep-vel) k_sweep_vel ;;
+    k-sweep-vel-long) k_sweep_vel_long ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long beyond eval figures" >&2; exit 2 ;;
   esac
 done

@@ -4,7 +4,8 @@ run zero-shot at 9, 12 and 50, as normalized return (idle 0, goal-seeking 1), me
 the seeds and the lowest seed.
 
 Usage: .venv/bin/python scripts/thesis_table.py [runs/sweeps] > table.md
-(after `swarmgnn sweep sweeps/thesis_TASK.yaml` for T1, T2, T3 and T3 randomized)
+(after `swarmgnn sweep sweeps/thesis_TASK.yaml` for T1, T2, T3 and T3 randomized; the rows of
+sweeps/thesis_n12_demos.yaml, T1 and T2 at 12 robots with goal-seeking demonstrations, where it ran)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ TASKS = {
     "thesis_t3": "T3 obstacle avoidance",
     "thesis_t3rand": "T3 randomized goal + obstacle",
 }
+DEMOS = {"go_to_position": "T1 go to position", "flocking": "T2 flocking"}  # thesis_n12_demos's task.name
 SIZES = ("5", "9", "12", "50")
 
 
@@ -29,6 +31,24 @@ def cell(values: list[float]) -> str:
         return "-"
     stats = mean_ci(values)
     return f"{stats['mean']:.3f} ± {stats['ci95']:.3f} ({min(values):.3f}, {len(values)})"
+
+
+def row(label: str, trained: int, with_: str, group: list[dict]) -> str:
+    """One table row: the trials of `group` (one configuration, its seeds), trained at `trained` robots."""
+    members = [t for t in group if t["eval_normalized_return"]]
+    cells = []
+    for n in SIZES:
+        per_size = [t["eval_normalized_return"].get(n, {}) for t in members]
+        values = [s["trained"] for s in per_size if s.get("trained") is not None]
+        text = cell(values)
+        cells.append(f"**{text}**" if n == str(trained) and values else text)
+    done = sum(t["status"] == "finished" for t in group)
+    budget = max((t["transitions"] for t in group), default=0) // 1000
+    return (
+        f"| {label} | {trained}, {budget}k transitions{with_} ({done} of {len(group)} seeds finished) | "
+        + " | ".join(cells)
+        + " |"
+    )
 
 
 def main(root: Path) -> None:
@@ -44,21 +64,8 @@ def main(root: Path) -> None:
             continue
         trials = json.loads(path.read_text())["trials"]
         for trained in (5, 9, 12):
-            members = [t for t in trials if t["varied"]["task.n_agents"] == trained and t["eval_normalized_return"]]
-            cells = []
-            for n in SIZES:
-                per_size = [t["eval_normalized_return"].get(n, {}) for t in members]
-                values = [s["trained"] for s in per_size if s.get("trained") is not None]
-                text = cell(values)
-                cells.append(f"**{text}**" if n == str(trained) and values else text)
             group = [t for t in trials if t["varied"]["task.n_agents"] == trained]
-            done = sum(t["status"] == "finished" for t in group)
-            budget = max((t["transitions"] for t in group), default=0) // 1000
-            lines.append(
-                f"| {label} | {trained}, {budget}k transitions ({done} of {len(group)} seeds finished) | "
-                + " | ".join(cells)
-                + " |"
-            )
+            lines.append(row(label, trained, "", group))
         evaluated = [t for t in trials if t["eval_normalized_return"]]
         for policy in ("random", "obstacle_avoiding"):
             cells = []
@@ -68,6 +75,12 @@ def main(root: Path) -> None:
                 cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
             if any(c != "-" for c in cells):
                 baselines.append(f"| {label} | {policy} | " + " | ".join(cells) + " |")
+    demos = root / "thesis_n12_demos" / "sweep.json"
+    if demos.is_file():
+        trials = json.loads(demos.read_text())["trials"]
+        for task, label in DEMOS.items():
+            group = [t for t in trials if t["varied"]["task.name"] == task]
+            lines.append(row(label, 12, ", goal-seeking demonstrations", group))
     print("\n".join(lines))
     if baselines:
         print("\nBaselines on the same episodes (normalized; idle 0 and goal-seeking 1 by definition):\n")
