@@ -7,6 +7,7 @@ import copy
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -19,6 +20,7 @@ from swarmgnn.cli import app
 from swarmgnn.experiment.layout import RunLayout
 from swarmgnn.experiment.stats import mean_ci
 from swarmgnn.sweep.spec import SweepSpec, expand, load_sweep
+from swarmgnn.sweep.tune import start_ray
 
 TINY = copy.deepcopy(TINY_DQN)
 TINY["train"] = {"total_transitions": 160, "log_every": 40, "checkpoint_every": 80}
@@ -39,7 +41,7 @@ def invoke(*args):
 
 @pytest.fixture(scope="module")
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    start_ray(None, 2)
     yield
     ray.shutdown()
 
@@ -52,6 +54,16 @@ def swept(local_ray, tmp_path_factory):
     path.write_text(yaml.safe_dump(SWEEP, sort_keys=False))
     out = root / "out"
     return path, out, invoke("sweep", path, "--out", out, "--workers", 2)
+
+
+@ray.remote
+def _niceness() -> int:
+    return os.nice(0)
+
+
+@pytest.mark.slow
+def test_trials_run_at_the_sweeps_own_priority(local_ray):
+    assert ray.get(_niceness.remote()) == os.nice(0)  # Ray's default puts its workers 15 levels lower
 
 
 def _summary(out):

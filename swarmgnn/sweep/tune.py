@@ -38,6 +38,20 @@ def tune_key(column: str) -> str:
     return column.replace("/", ":")
 
 
+def start_ray(address: str | None, num_cpus: int | None) -> None:
+    """`ray.init` for a sweep: the cluster at `address`, or a local Ray of `num_cpus` CPUs.
+
+    Ray's raylet starts its workers 15 nice levels below the driver (at 19 under `nice -n 5`):
+    beside any other job on the machine, a local sweep's trials then ran about five times slower
+    than at the driver's priority. Worker niceness 0 keeps them at the sweep's own priority, so
+    `nice swarmgnn sweep ...` means what it says.
+    """
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    import ray
+
+    ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+
+
 def run_on_ray(
     trials: list[Trial],
     ray_dir: Path,
@@ -61,8 +75,7 @@ def run_on_ray(
     threads = max(t.config.threads for t in trials)
     started_here = not ray.is_initialized()
     if started_here:
-        local_cpus = workers * threads if address is None and workers is not None else None
-        ray.init(address=address, num_cpus=local_cpus, include_dashboard=False, log_to_driver=False)
+        start_ray(address, workers * threads if address is None and workers is not None else None)
     try:
         payload = {t.name: {"config": t.config.to_dict(), "run_dir": str(t.run_dir.absolute())} for t in trials}
         trainable = tune.with_parameters(
