@@ -2,6 +2,7 @@
 
     .venv/bin/python scripts/coverage_table.py [runs/coverage] [docs/results]
     .venv/bin/python scripts/coverage_table.py --seeds [runs/coverage]   # the training-seeds table alone
+    .venv/bin/python scripts/coverage_table.py --mixed [runs/coverage]   # 4-robot vs 4-10-robot training alone
 
 Reads RUN/eval/{best,vrp_ortools,vrp_pyvrp}.json of runs/coverage/bc_{mlp,linear}_K<K> (100 episodes,
 seed 10000, the same episodes for every policy), runs/coverage/timing.json (scripts/coverage_timing.py),
@@ -206,6 +207,29 @@ def extra_table(root: Path, rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines)
 
 
+def mixed_sizes_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
+    """GN-MLP at K = 9 cloned from 4-robot teams (bc_mlp_K9) and from 4-10-robot teams
+    (bc_mlp_K9_n4-10), per training seed: reward on the 4-robot windows (100 episodes) and with 100
+    robots on the whole map (10 episodes), with the mean over the seeds and its 95% t-interval."""
+    lines = [
+        "| trained on | evaluated on | " + " | ".join(f"seed {s}" for s in seeds) + " | over seeds |",
+        "|---" * (len(seeds) + 3) + "|",
+    ]
+    for label, run in (("4 robots", "bc_mlp_K9"), ("4, 6, 8, 10 robots", "bc_mlp_K9_n4-10")):
+        for where, name in (("4-robot windows", "best"), ("100 robots, whole map", "full_map_n100")):
+            cells, values = [], []
+            for seed in seeds:
+                stats = _stats(root, _seeded(run, seed), name, "trained")
+                cells.append(_cell(stats))
+                if stats:
+                    values.append(stats["team_return"]["mean"])
+            if values:
+                lines.append(
+                    f"| {label} | {where} | " + " | ".join(cells) + f" | {over_seeds(values, places=1, each=False)} |"
+                )
+    return "\n".join(lines)
+
+
 STAGES = ("bc", "dagger", "dagger2", "dagger3")  # cloned, then each DAgger round (run folder prefixes)
 
 
@@ -263,6 +287,9 @@ def main() -> None:
     if sys.argv[1:2] == ["--seeds"]:  # the training-seeds table alone (writes no plot)
         print(seeds_table(Path(sys.argv[2] if len(sys.argv) > 2 else "runs/coverage")))
         return
+    if sys.argv[1:2] == ["--mixed"]:  # the team-size training table alone (writes no plot)
+        print(mixed_sizes_table(Path(sys.argv[2] if len(sys.argv) > 2 else "runs/coverage")))
+        return
     root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/coverage")
     docs = Path(sys.argv[2] if len(sys.argv) > 2 else "docs/results")
     rewards_md, rewards = reward_table(root)
@@ -281,6 +308,7 @@ def main() -> None:
         ("exploration, windows, omniscient", "explore_mlp_K9", "vrp_ortools_omniscient", "vrp_ortools"),
     ]
     print("## Exploration\n\n" + extra_table(root, explore) + "\n")
+    print("## Trained on 4 robots or on 4-10 robots (K = 9)\n\n" + mixed_sizes_table(root) + "\n")
     zero = [
         row
         for task, run in (("coverage", "bc_mlp_K9"), ("exploration", "explore_mlp_K9"))

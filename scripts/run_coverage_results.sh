@@ -25,7 +25,7 @@
 # mixed:     GN-MLP at K = ZERO_K cloned from teams of 4, 6, 8 and 10 robots at once (4,000 expert states of each,
 #            runs/coverage/data/vrp_ortools_K<K>_n<N>.pt; 16,000 in all, as the 4-robot dataset), beside the same
 #            model cloned from the 16,000 4-robot states; both on the 4-robot windows and zero-shot with 100
-#            robots on the whole map (not in the default list).
+#            robots on the whole map, for each training seed in SEEDS (default "0"; not in the default list).
 # timing:    scripts/coverage_timing.py: seconds per episode alone (one environment) of each policy vs K.
 # seeds:     for each seed in SEEDS (default "1"), the train stage again with that training seed (the same
 #            datasets: only the initialization and the order of the Adam batches change), to
@@ -152,12 +152,16 @@ stage_mixed() {
       task.options.horizon="$k" task.n_agents="$n"
     files+=("$file")
   done
-  local mixed="$RUNS/bc_mlp_K${k}_n4-10"
-  train "$RUNS/bc_mlp_K$k" "$k" mlp "$RUNS/data/vrp_ortools_K$k.pt"
-  train "$mixed" "$k" mlp "[$(IFS=,; echo "${files[*]}")]"
-  for run in "$RUNS/bc_mlp_K$k" "$mixed"; do
-    evaluate "$run" best
-    evaluate "$run" full_map_n100 "${map[@]}"
+  for seed in ${SEEDS:-0}; do
+    local single mixed
+    single=$(seeded "$RUNS/bc_mlp_K$k" "$seed")
+    mixed=$(seeded "$RUNS/bc_mlp_K${k}_n4-10" "$seed")
+    train "$single" "$k" mlp "$RUNS/data/vrp_ortools_K$k.pt" seed="$seed"
+    train "$mixed" "$k" mlp "[$(IFS=,; echo "${files[*]}")]" seed="$seed"
+    for run in "$single" "$mixed"; do
+      evaluate "$run" best
+      evaluate "$run" full_map_n100 "${map[@]}"
+    done
   done
 }
 
