@@ -63,7 +63,7 @@ def _niceness() -> int:
 
 @pytest.mark.slow
 def test_trials_run_at_the_sweeps_own_priority(local_ray):
-    assert ray.get(_niceness.remote()) == os.nice(0)  # Ray's default puts its workers 15 levels lower
+    assert ray.get(_niceness.remote()) == os.nice(0)  # Ray's default adds 15 to its workers' niceness
 
 
 def _summary(out):

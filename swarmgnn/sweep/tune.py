@@ -41,7 +41,7 @@ def tune_key(column: str) -> str:
 def start_ray(address: str | None, num_cpus: int | None) -> None:
     """`ray.init` for a sweep: the cluster at `address`, or a local Ray of `num_cpus` CPUs.
 
-    Ray's raylet starts its workers 15 nice levels below the driver (at 19 under `nice -n 5`):
+    Ray's raylet starts its workers at a niceness 15 above the driver's (19 under `nice -n 5`):
     beside any other job on the machine, a local sweep's trials then ran about five times slower
     than at the driver's priority. Worker niceness 0 keeps them at the sweep's own priority, so
     `nice swarmgnn sweep ...` means what it says.
