@@ -323,3 +323,24 @@ def test_sweep_evaluates_each_trial_at_every_team_size_and_ranks_by_it(local_ray
 def test_every_committed_sweep_file_validates(path, tmp_path):
     plan = load_sweep(path, tmp_path / "out")
     assert plan.trials and all(t.config.task.name for t in plan.trials)
+
+
+def test_baseline_rows_are_per_task_when_the_sweep_varies_the_task(tmp_path) -> None:
+    from swarmgnn.sweep.table import TrialRecord, rank, team_size_table
+
+    sweep = load_sweep(Path(__file__).parents[1] / "sweeps" / "thesis_n12_demos.yaml", tmp_path)
+    random_of = {"go_to_position": -0.03, "flocking": -0.15}
+    records = [
+        TrialRecord(
+            trial,
+            "finished",
+            None,
+            0.8,
+            160_000,
+            {"12": {"trained": 0.8, "random": random_of[trial.config.task.name], "idle": 0.0}},
+        )
+        for trial in sweep.trials
+    ]
+    table = "\n".join(team_size_table(sweep, rank(records, "max"), records))
+    assert "| random (flocking) |  | -0.150 |" in table and "| random (go_to_position) |  | -0.030 |" in table
+    assert "| idle (flocking) |" in table and "| random |" not in table

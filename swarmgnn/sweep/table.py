@@ -199,13 +199,18 @@ def team_size_table(sweep: Sweep, rows: list[ConfigRow], records: list[TrialReco
         varied = [shown_value(row.varied[k]) for k in sweep.varied_keys]
         lines.append("| " + " | ".join([row.config_id, *varied, *cells]) + " |")
     baselines = sorted({p for r in records for per in (r.evaluation or {}).values() for p in per} - {"trained"})
+    # A baseline's value depends on the task: with several tasks in the sweep, one row per task.
+    tasks = sorted({r.trial.config.task.name for r in records if r.evaluation})
     for policy in baselines:
-        cells = []
-        for n in ordered:
-            values = [r.evaluation[n][policy] for r in records if r.evaluation and n in r.evaluation]
-            values = [v for v in values if v is not None]
-            cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
-        lines.append("| " + " | ".join([policy, *([""] * len(sweep.varied_keys)), *cells]) + " |")
+        for task in tasks:
+            group = [r for r in records if r.evaluation and r.trial.config.task.name == task]
+            cells = []
+            for n in ordered:
+                values = [r.evaluation[n].get(policy) for r in group if n in r.evaluation]  # type: ignore[index]
+                values = [v for v in values if v is not None]
+                cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
+            label = policy if len(tasks) == 1 else f"{policy} ({task})"
+            lines.append("| " + " | ".join([label, *([""] * len(sweep.varied_keys)), *cells]) + " |")
     return lines
 
 
