@@ -171,6 +171,18 @@ def _seeded(run: str, seed: int) -> str:
     return f"{run}_s{seed}" if seed else run
 
 
+def seed_cells(root: Path, run: str, name: str, seeds: tuple[int, ...]) -> tuple[list[str], list[float]]:
+    """The trained policy's reward cell of `run` (RUN/eval/NAME.json) for each training seed, and the
+    means of the seeds that have one."""
+    cells, values = [], []
+    for seed in seeds:
+        stats = _stats(root, _seeded(run, seed), name, "trained")
+        cells.append(_cell(stats))
+        if stats:
+            values.append(stats["team_return"]["mean"])
+    return cells, values
+
+
 def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     """GN-MLP and GN-Linear per training seed (seed 0: bc_<core>_K<K>, seed S: bc_<core>_K<K>_s<S>),
     with the mean over the seeds and its 95% t-interval; rows only for the K that have a run."""
@@ -180,12 +192,8 @@ def seeds_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     for k in KS:
         cells, means = [], []
         for core in ("mlp", "linear"):
-            values = []
-            for seed in seeds:
-                stats = _stats(root, _seeded(f"bc_{core}_K{k}", seed), "best", "trained")
-                cells.append(_cell(stats))
-                if stats:
-                    values.append(stats["team_return"]["mean"])
+            core_cells, values = seed_cells(root, f"bc_{core}_K{k}", "best", seeds)
+            cells += core_cells
             means.append(over_seeds(values, places=1, each=False))
         if any(cell != "-" for cell in cells):
             lines.append(f"| {k} | " + " | ".join(cells + means) + " |")
@@ -217,12 +225,7 @@ def mixed_sizes_table(root: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> str:
     ]
     for label, run in (("4 robots", "bc_mlp_K9"), ("4, 6, 8, 10 robots", "bc_mlp_K9_n4-10")):
         for where, name in (("4-robot windows", "best"), ("100 robots, whole map", "full_map_n100")):
-            cells, values = [], []
-            for seed in seeds:
-                stats = _stats(root, _seeded(run, seed), name, "trained")
-                cells.append(_cell(stats))
-                if stats:
-                    values.append(stats["team_return"]["mean"])
+            cells, values = seed_cells(root, run, name, seeds)
             if values:
                 lines.append(
                     f"| {label} | {where} | " + " | ".join(cells) + f" | {over_seeds(values, places=1, each=False)} |"

@@ -33,8 +33,9 @@ def cell(values: list[float]) -> str:
     return f"{stats['mean']:.3f} ± {stats['ci95']:.3f} ({min(values):.3f}, {len(values)})"
 
 
-def row(label: str, trained: int, with_: str, group: list[dict]) -> str:
-    """One table row: the trials of `group` (one configuration, its seeds), trained at `trained` robots."""
+def row(label: str, trained: int, detail: str, group: list[dict]) -> str:
+    """One table row: the trials of `group` (one configuration, its seeds), trained at `trained` robots;
+    `detail` follows the budget in the "trained with" cell."""
     members = [t for t in group if t["eval_normalized_return"]]
     cells = []
     for n in SIZES:
@@ -45,7 +46,7 @@ def row(label: str, trained: int, with_: str, group: list[dict]) -> str:
     done = sum(t["status"] == "finished" for t in group)
     budget = max((t["transitions"] for t in group), default=0) // 1000
     return (
-        f"| {label} | {trained}, {budget}k transitions{with_} ({done} of {len(group)} seeds finished) | "
+        f"| {label} | {trained}, {budget}k transitions{detail} ({done} of {len(group)} seeds finished) | "
         + " | ".join(cells)
         + " |"
     )

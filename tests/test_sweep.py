@@ -20,6 +20,7 @@ from swarmgnn.cli import app
 from swarmgnn.experiment.layout import RunLayout
 from swarmgnn.experiment.stats import mean_ci
 from swarmgnn.sweep.spec import SweepSpec, expand, load_sweep
+from swarmgnn.sweep.table import TrialRecord, rank, team_size_table
 from swarmgnn.sweep.tune import start_ray
 
 TINY = copy.deepcopy(TINY_DQN)
@@ -326,8 +327,6 @@ def test_every_committed_sweep_file_validates(path, tmp_path):
 
 
 def test_baseline_rows_are_per_task_when_the_sweep_varies_the_task(tmp_path) -> None:
-    from swarmgnn.sweep.table import TrialRecord, rank, team_size_table
-
     sweep = load_sweep(Path(__file__).parents[1] / "sweeps" / "thesis_n12_demos.yaml", tmp_path)
     random_of = {"go_to_position": -0.03, "flocking": -0.15}
     records = [
