@@ -1,12 +1,14 @@
 """Tune and evaluate the communication baselines of docs/results/data_distribution.md.
 
-    .venv/bin/python scripts/data_distribution_baselines.py [OUT.json] [--quick]
+    .venv/bin/python scripts/data_distribution_baselines.py [OUT.json] [--quick] [--settings=NAME,NAME]
 
 For every setting (40 stationary robots; transmit power; team size; random-walk robots; flocking):
 MST and random flooding pick their probability p from the original's grid on held-out episodes
 (seed 1000), then every baseline runs on the test episodes (seed 10000, the seed `swarmgnn eval`
-uses). Round robin and MST run on the two-way protocol, random flooding on push (the original's).
-Writes {setting: {baseline: {p, aoi, aoi_ci, variance, variance_ci, tuning: {p: aoi}}}}.
+uses). Round robin, MST and the centralized scheduler (`aoi_scheduler`, not one of the original's:
+it sees every buffer) run on the two-way protocol, random flooding on push (the original's).
+Writes {setting: {baseline: {p, aoi, aoi_ci, variance, variance_ci, tuning: {p: aoi}}}}; a baseline
+already in OUT.json is kept, the others are added.
 """
 
 from __future__ import annotations
@@ -20,8 +22,10 @@ from pathlib import Path
 import torch
 
 from swarmgnn.envs.registry import make_task
-from swarmgnn.experts import MSTExpert, RandomFloodingExpert, RoundRobinExpert
+from swarmgnn.experts import MSTExpert, RandomFloodingExpert, RoundRobinExpert, SchedulerExpert
 
+BASELINES = ("round_robin", "mst", "random_flooding", "aoi_scheduler")
+TUNED = ("mst", "random_flooding")  # the baselines with a probability p
 P_GRID = (0.04, 0.06, 0.08, 0.1, 0.12, 0.15)  # the original's tune_baselines.py grid
 TUNE_SEED, TEST_SEED = 1000, 10000
 
@@ -68,6 +72,8 @@ def run(setting: dict, expert_name: str, p: float, episodes: int, seed: int) -> 
         expert = MSTExpert(env.action_space, p=p, seed=seed)
     elif expert_name == "random_flooding":
         expert = RandomFloodingExpert(env.action_space, p=p, seed=seed)
+    elif expert_name == "aoi_scheduler":
+        expert = SchedulerExpert(env.action_space)
     else:
         expert = RoundRobinExpert(env.action_space)
     env.reset()
@@ -87,18 +93,25 @@ def main() -> None:
     torch.set_num_threads(1)
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     quick = "--quick" in sys.argv
+    chosen = next((a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--settings=")), None)
+    unknown = set(chosen.split(",")) - set(SETTINGS) if chosen else set()
+    if unknown:
+        sys.exit(f"error: --settings: unknown {sorted(unknown)}; allowed: {', '.join(SETTINGS)}")
     out = Path(args[0]) if args else Path("docs/results/data_distribution/baselines.json")
     tune_episodes, test_episodes = (4, 4) if quick else (16, 32)
     results = json.loads(out.read_text()) if out.is_file() else {}
     for name, setting in SETTINGS.items():
-        if name in results:
+        if chosen and name not in chosen.split(","):
+            continue
+        entry: dict[str, dict] = results.get(name, {})
+        missing = [baseline for baseline in BASELINES if baseline not in entry]
+        if not missing:
             continue
         start = time.time()
-        entry: dict[str, dict] = {}
-        for baseline in ("round_robin", "mst", "random_flooding"):
+        for baseline in missing:
             tuning: dict[str, float] = {}
             best = 0.0
-            if baseline != "round_robin":
+            if baseline in TUNED:
                 for p in P_GRID:
                     tuning[str(p)] = mean_ci(run(setting, baseline, p, tune_episodes, TUNE_SEED)[0])[0]
                 best = min(P_GRID, key=lambda q: tuning[str(q)])
@@ -107,7 +120,7 @@ def main() -> None:
             entry[baseline] = {"p": best, "aoi": m, "aoi_ci": ci, "variance": vm, "variance_ci": vci, "tuning": tuning}
             print(f"{name} {baseline} p={best}: AoI {m:.2f} +- {ci:.2f}, variance {vm:.3f}", flush=True)
         results[name] = entry
-        results[name]["seconds"] = round(time.time() - start, 1)
+        results[name]["seconds"] = round(entry.get("seconds", 0.0) + time.time() - start, 1)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(results, indent=1))
 

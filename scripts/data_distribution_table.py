@@ -18,8 +18,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-BASELINES = ("mst", "random_flooding", "round_robin")
-LABELS = {"mst": "MST", "random_flooding": "random flooding", "round_robin": "round robin"}
+ORIGINAL_BASELINES = ("mst", "random_flooding", "round_robin")
+BASELINES = (*ORIGINAL_BASELINES, "aoi_scheduler")
+LABELS = {
+    "mst": "MST",
+    "random_flooding": "random flooding",
+    "round_robin": "round robin",
+    "aoi_scheduler": "centralized scheduler",
+}
 # The original's tuned baselines at 40 stationary robots (Learning-Connectivity,
 # tuned_baselines_csv/old/tuned-power.csv, MIT licence): mean AoI by transmission range.
 ORIGINAL_POWER = {  # power fraction (range / 250 m)^2 -> (random flooding, MST, round robin)
@@ -68,8 +74,8 @@ def main() -> None:
     for name, entry in data.items():
         print(f"| {name} | " + " | ".join(cell(entry.get(b)) for b in BASELINES) + " |")
     print()
-    print("| power (range) | " + " | ".join(f"{LABELS[b]} (original)" for b in BASELINES) + " |")
-    print("|---|" + "---|" * len(BASELINES))
+    print("| power (range) | " + " | ".join(f"{LABELS[b]} (original)" for b in ORIGINAL_BASELINES) + " |")
+    print("|---|" + "---|" * len(ORIGINAL_BASELINES))
     for fraction, original in ORIGINAL_POWER.items():
         name = next((n for n, f in POWERS if f == fraction), None)
         if fraction == 0.64 and "power_0.64_connect_200" in data:
@@ -77,14 +83,14 @@ def main() -> None:
         if name not in data:
             continue
         ours = data[name]
-        row = [f"{ours[b]['aoi']:.1f} ({original[(1, 0, 2)[i]]:.1f})" for i, b in enumerate(BASELINES)]
+        row = [f"{ours[b]['aoi']:.1f} ({original[(1, 0, 2)[i]]:.1f})" for i, b in enumerate(ORIGINAL_BASELINES)]
         print(f"| {fraction} ({250 * fraction**0.5:.0f} m) | " + " | ".join(row) + " |")
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, table, xlabel in ((axes[0], POWERS, "transmit power (fraction of full)"), (axes[1], SIZES, "robots")):
         for baseline in BASELINES:
-            xs = [x for name, x in table if name in data]
-            ys = [data[name][baseline]["aoi"] for name, _ in table if name in data]
+            xs = [x for name, x in table if baseline in data.get(name, {})]
+            ys = [data[name][baseline]["aoi"] for name, _ in table if baseline in data.get(name, {})]
             ax.plot(xs, ys, marker="o", label=LABELS[baseline])
         ax.set_xscale("log")
         ax.set_xlabel(xlabel)

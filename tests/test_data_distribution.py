@@ -35,6 +35,7 @@ from swarmgnn.experts.communication import (
     MSTExpert,
     RandomFloodingExpert,
     RoundRobinExpert,
+    SchedulerExpert,
     minimum_spanning_tree,
     peel_parents,
 )
@@ -359,6 +360,97 @@ def test_registered_baselines_decode_to_their_targets(name):
     target, _ = env.decode(slots)
     assert torch.equal(slot_of_target(target, 2, 1).where(target >= 0, 0), slots.where(target >= 0, 0))
     assert torch.equal(target_of_slot(slots, 2), target)
+
+
+def hand_exchanges_delivered(xy: list[tuple[float, float]], target: list[int]) -> bool:
+    """Whether every request i -> target[i] passes at full power with all requests on the air, and
+    then every answer target[i] -> i with all answers on the air (hand SINR)."""
+    n, p = len(xy), RADIO.power_mw(1.0)
+    requests = hand_reaches(xy, [p if t >= 0 else 0.0 for t in target])
+    answering = {t: i for i, t in enumerate(target) if t >= 0}
+    answers = hand_reaches(xy, [p if j in answering else 0.0 for j in range(n)])
+    return all(requests[i, t] for i, t in enumerate(target) if t >= 0) and all(
+        answers[j, i] for j, i in answering.items()
+    )
+
+
+def test_scheduler_keeps_only_exchanges_that_pass_a_hand_sinr_and_fills_the_air():
+    rng = np.random.default_rng(3)
+    sizes = set()
+    for _ in range(30):
+        n = 6
+        xy = [tuple(v) for v in rng.uniform(0.0, 700.0, (n, 2)).tolist()]
+        env = placed_env(xy)
+        target = env.decode(SchedulerExpert(env.action_space).act(env.state()))[0][0].tolist()
+        assert hand_exchanges_delivered(xy, target), (xy, target)
+        sizes.add(sum(t >= 0 for t in target))
+        # Maximal: no exchange between two free robots could be added with every exchange passing
+        # (a pair turned down earlier only meets more interference later).
+        free = [i for i in range(n) if target[i] < 0 and i not in target]
+        for i in free:
+            for j in free:
+                if xy[i][0] > xy[j][0]:
+                    extra = list(target)
+                    extra[i] = j
+                    assert not hand_exchanges_delivered(xy, extra), (xy, target, i, j)
+    assert len(sizes) >= 2  # cases with different numbers of exchanges
+
+
+def test_scheduler_pairs_far_apart_exchange_together_and_the_east_robot_sends():
+    env = placed_env([(0.0, 0.0), (150.0, 0.0), (3000.0, 0.0), (3100.0, 40.0)])
+    target, power = env.decode(SchedulerExpert(env.action_space).act(env.state()))
+    assert target.tolist() == [[-1, 0, -1, 2]]
+    assert torch.all(power[target >= 0] == RADIO.power_mw(1.0))
+    result = env.step(SchedulerExpert(env.action_space).act(env.state()))
+    assert all(bool(phase.delivered.sum() == 2) for phase in env.last_phases)
+    # At t = 1 the senders hold their partner's entry of t = 1 (age 0) and the receivers the sender's
+    # of t = 0.5; each robot knows nothing of the far pair (age 1): (0 + 0 + 1 + 1 + 0 + 0.5 + 1 + 1) / 8.
+    assert result.info["aoi"].item() == pytest.approx(0.5625)
+
+
+def test_scheduler_takes_the_pair_that_learns_most():
+    # 0 - 1 - 2, 200 m apart: one exchange at a time fits (0 and 2 are out of each other's range).
+    env = placed_env(LINE)
+    state = env.get_state()
+    state["time"] = torch.tensor([10.0])
+    state["buffer"][0, [0, 1, 2], [0, 1, 2], TIMESTAMP] = 10.0
+    state["buffer"][0, 0, 1, TIMESTAMP] = 9.0  # 0 heard from 1 at t = 9: pair {0, 1} has less to learn
+    state["buffer"][0, 1, 0, TIMESTAMP] = 9.0
+    env.set_state(state)
+    target, _ = env.decode(SchedulerExpert(env.action_space).act(env.state()))
+    assert target.tolist() == [[-1, -1, 1]]  # {1, 2}: robot 2 is east and sends
+
+
+def test_scheduler_exchanges_are_disjoint_and_all_delivered_on_random_teams():
+    env = DataDistributionEnv(num_envs=4, n_agents=20, seed=1)
+    env.reset(seed=1)
+    expert = SchedulerExpert(env.action_space)
+    exchanges = 0
+    for _ in range(12):
+        slots = expert.act(env.state())
+        target, _ = env.decode(slots)
+        sending = target >= 0
+        addressed = torch.zeros_like(sending).scatter_(1, target.clamp_min(0), sending)
+        assert not bool((addressed & sending).any())  # a receiver does not send
+        assert bool((torch.zeros(4, 20).scatter_add_(1, target.clamp_min(0), sending.float()) <= 1).all())
+        env.step(slots)
+        request, answer = env.last_phases
+        assert torch.equal(request.delivered, sending)
+        assert int(answer.delivered.sum()) == int(sending.sum())
+        exchanges += int(sending.sum())
+    assert exchanges >= 4 * 12  # at least one exchange per environment and step
+
+
+def test_scheduler_beats_mst_on_age_of_information():
+    aoi = {}
+    for name in ("aoi_scheduler", "mst"):
+        env = DataDistributionEnv(num_envs=2, n_agents=20, max_steps=100, seed=7)
+        env.reset(seed=7)
+        expert = EXPERTS.get(name)(env.action_space, 0)
+        for _ in range(100):
+            result = env.step(expert.act(env.state()))
+        aoi[name] = float(result.info["metric/aoi"].mean())
+    assert aoi["aoi_scheduler"] < 0.7 * aoi["mst"], aoi
 
 
 def test_slots_round_trip():

@@ -17,7 +17,7 @@ from swarmgnn.experts.baselines import (
     ObstacleAvoidingExpert,
     RandomExpert,
 )
-from swarmgnn.experts.communication import MSTExpert, RandomFloodingExpert, RoundRobinExpert
+from swarmgnn.experts.communication import MSTExpert, RandomFloodingExpert, RoundRobinExpert, SchedulerExpert
 from swarmgnn.experts.coverage import GreedyCoverageExpert, RandomCandidateExpert, greedy
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
@@ -105,6 +105,10 @@ EXPERTS.register("mst", "data_distribution: exchange with the minimum-spanning-t
 EXPERTS.register(
     "random_flooding", "data_distribution: push to a random robot with probability 0.06 (run it with protocol: push)"
 )(_with_seed(RandomFloodingExpert))
+EXPERTS.register(
+    "aoi_scheduler",
+    "data_distribution: centralized, sees every buffer: the two-way exchanges of most AoI removed that all pass SINR",
+)(_deterministic(SchedulerExpert))
 EXPERTS.register("vrp_pyvrp", "coverage: the same prize-collecting routing problem solved by PyVRP")(vrp_pyvrp)
 # The default VRP expert is the one that covers more on the same episodes: PyVRP (docs/results/coverage.md).
 EXPERTS.register("vrp", "coverage: the default VRP expert, vrp_pyvrp (it covers more than vrp_ortools)")(vrp_pyvrp)
@@ -125,5 +129,6 @@ __all__ = [
     "RandomExpert",
     "RandomFloodingExpert",
     "RoundRobinExpert",
+    "SchedulerExpert",
     "VRPCoverageExpert",
 ]

@@ -12,6 +12,9 @@ highest power level.
   original's root addresses robot N - 1 through a -1 index: a quirk not kept).
 - `RandomFloodingExpert`: each robot pushes to a uniformly random robot (itself: silence) with
   probability p (the original runs it on the push protocol).
+- `SchedulerExpert` (not one of the original's): a centralized scheduler that sees every buffer and
+  the radio. Each step it picks, greedily by the age of information they remove, a set of two-way
+  exchanges that all pass the SINR test in both phases. An upper reference, and an expert to imitate.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import torch
 from torch import Tensor
 
 from swarmgnn.core.spaces import ActionSpace
+from swarmgnn.envs.data_distribution.buffers import TIMESTAMP
+from swarmgnn.envs.data_distribution.env import HALF_STEP
 from swarmgnn.envs.data_distribution.slots import slot_of_target
 
 DEFAULT_MST_P = 0.08  # the original's tuned values at 40 stationary robots (tuned-power.csv, 250 m)
@@ -131,3 +136,74 @@ class RandomFloodingExpert:
         levels, level = _full_power(state)
         pick = torch.randint(0, n, (b, n), generator=self.generator).to(pos.device)  # itself: silence
         return _speak_with_probability(pick, self.p, self.generator, levels, level)
+
+
+SINR_MARGIN = 1e-9  # relative: an exchange the scheduler keeps passes the env's own test despite rounding
+
+
+class SchedulerExpert:
+    """Centralized: every step, the exchanges {i, j} in decreasing order of the age of information
+    they remove, `sum_k |ts_ik - ts_jk|` (what i and j learn from each other's buffers, their own
+    entries stamped as the step sends them), each kept when both robots are still free and every
+    kept exchange still passes the SINR test (`radio.reaches`) with all requests on the air, and
+    then with all answers on the air. Only pairs that pass over the noise alone are tried. The
+    robot with the larger x coordinate sends, the other answers: a rule both robots of a pair can
+    apply from their own buffers. Full power; deterministic.
+
+    The power each robot hears in either phase is kept as a running sum, so trying a pair costs
+    O(B N); the pairs tried are those within range (about N x degree / 2).
+    """
+
+    def __init__(self, action_space: ActionSpace) -> None:
+        self.action_space = action_space
+
+    def act(self, state: dict[str, Tensor]) -> Tensor:
+        gain, pos = state["gain"], state["pos"]
+        b, n, _ = pos.shape
+        levels, level = _full_power(state)
+        power = float(state["level_mw"][level])
+        noise, threshold = float(state["noise_mw"]), float(state["sinr_threshold"])
+        share = threshold / (1.0 + threshold) * (1.0 + SINR_MARGIN)  # s >= share (N0 + all heard), radio.reaches
+        stamps = state["buffer"][..., TIMESTAMP].double().clone()
+        own = torch.arange(n, device=pos.device)
+        stamps[:, own, own] = state["time"].double().unsqueeze(1) + HALF_STEP  # stamped as the step sends
+        value = torch.cdist(stamps, stamps, p=1)  # [B, i, j]: sum_k |ts_ik - ts_jk|
+        received = gain * power  # [B, i, j]: i's full power at j
+        upper = torch.ones(n, n, dtype=torch.bool, device=pos.device).triu(1)
+        in_range = received >= share * (noise + received)
+        score = value.masked_fill(~(upper & in_range & (value > 0)), float("-inf")).flatten(1)
+        order = score.argsort(dim=1, descending=True)  # [B, N*N]
+        tries = int(torch.isfinite(score).sum(dim=1).max())
+        envs = torch.arange(b, device=pos.device)
+        target = torch.full((b, n), -1, dtype=torch.long, device=pos.device)
+        busy = torch.zeros(b, n, dtype=torch.bool, device=pos.device)
+        # Per phase (requests, answers): the power every robot hears, and the signal each of its
+        # receivers must pick out (inf: not a receiver, nothing to pass).
+        heard = [torch.zeros(b, n, dtype=torch.float64, device=pos.device) for _ in range(2)]
+        signal = [torch.full((b, n), float("inf"), dtype=torch.float64, device=pos.device) for _ in range(2)]
+        x = pos[..., 0]
+        for t in range(tries):
+            pair = order[:, t]
+            first, second = pair // n, pair % n
+            open_pair = torch.isfinite(score[envs, pair]) & ~busy[envs, first] & ~busy[envs, second]
+            if not bool(open_pair.any()):
+                continue
+            east = x[envs, first] >= x[envs, second]
+            sender = torch.where(east, first, second)
+            receiver = torch.where(east, second, first)
+            trials = []
+            keep = open_pair
+            for phase, (src, dst) in enumerate(((sender, receiver), (receiver, sender))):
+                heard_trial = heard[phase] + received[envs, src]
+                signal_trial = signal[phase].clone()
+                signal_trial[envs, dst] = received[envs, src, dst]
+                keep = keep & (signal_trial >= share * (noise + heard_trial)).all(dim=1)
+                trials.append((heard_trial, signal_trial))
+            kept = keep.unsqueeze(1)
+            for phase, (heard_trial, signal_trial) in enumerate(trials):
+                heard[phase] = torch.where(kept, heard_trial, heard[phase])
+                signal[phase] = torch.where(kept, signal_trial, signal[phase])
+            target[envs, sender] = torch.where(keep, receiver, target[envs, sender])
+            busy[envs, sender] |= keep
+            busy[envs, receiver] |= keep
+        return slot_of_target(target, levels, level)

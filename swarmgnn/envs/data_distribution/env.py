@@ -156,7 +156,9 @@ class DataDistributionEnv:
 
     def state(self) -> dict[str, Tensor]:
         """What the baselines see: `pos`, `vel` `[B, N, 2]`, `buffer [B, N, N, 7]`, `time [B]`, `step [B]`,
-        `power_levels [L]` (fractions), `half_side` `[B]` (the square's half side, m)."""
+        `power_levels [L]` (fractions), `half_side` `[B]` (the square's half side, m), and the radio
+        for the centralized scheduler: `gain [B, N, N]` (float64), `level_mw [L]` (float64),
+        `noise_mw` and `sinr_threshold` (0-d, float64: N0 in mW and the linear gamma)."""
         return {
             "pos": self.pos,
             "vel": self.vel,
@@ -165,6 +167,10 @@ class DataDistributionEnv:
             "step": self._steps,
             "power_levels": self._level_fractions,
             "half_side": self._half_sides,
+            "gain": self.gain,
+            "level_mw": self._level_mw,
+            "noise_mw": torch.tensor(self.radio.noise_mw, dtype=torch.float64),
+            "sinr_threshold": torch.tensor(self.radio.threshold, dtype=torch.float64),
         }
 
     def get_state(self) -> dict[str, Any]:
