@@ -3,7 +3,8 @@
 #
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
-#                                                       k-sweep-vel k-sweep-vel-long beyond eval figures
+#                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
+#                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
 # The cost-vs-K runs (k-sweep-a: r = 1.0, k-sweep-b: r = 0.5; K = 1..4, seeds 0 and 1) train in the
@@ -23,7 +24,9 @@
 # Stage `k-sweep-vel` is cost vs K (1..4, seeds 0 and 1, r = 1.0 and 0.5) in the shorter regime with
 # `velocity_feature` (each level also carries the robot's velocity relative to the aggregated mean
 # velocity), the experts evaluated in its K = 3, seed 0 runs. Stage `k-sweep-vel-long` (not in the default list)
-# trains the velocity levels in the original regime: r = 0.5 with K = 4 and 1 (seeds 0, 1), r = 1.0 with K = 6.
+# trains the velocity levels in the original regime: r = 0.5 with K = 4 and 1 (seeds 0, 1), r = 1.0 with K = 6;
+# `vel-long-more-a` and `-b` (not in the default list either; one per core) add r = 1.0 with K = 3 and 4 and
+# r = 0.5 with K = 2 and 3 (seeds 0, 1).
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -142,6 +145,19 @@ k_sweep_vel_long() {  # the velocity levels in the original regime: r = 0.5, K =
   evaluate "$RUNS/corl19x8_vel_k6_r1.0-seed0"
 }
 
+k_sweep_vel_long_more() {  # RADIUS: the rest of cost vs K with velocity levels in the original regime, seeds 0 and 1
+  # (r = 0.5: K = 2 and 3 beside k-sweep-vel-long's 1 and 4; r = 1.0: K = 3 and 4 beside its 6)
+  local r=$1 ks="3 4"
+  [ "$r" = 0.5 ] && ks="2 3"
+  for k in $ks; do
+    for seed in 0 1; do
+      train "corl19x8_vel_k${k}_r$r" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range="$r" "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
+      evaluate "$RUNS/corl19x8_vel_k${k}_r$r-seed$seed"
+    done
+  done
+}
+
 PPO_BIGGER=(learner.options.lr=3e-4 learner.options.clip=0.2 learner.options.gamma=0.995
   learner.options.critic_warmup=40000)
 
@@ -224,9 +240,11 @@ for stage in "${stages[@]}"; do
     beyond) beyond ;;
     k-sweep-vel) k_sweep_vel ;;
     k-sweep-vel-long) k_sweep_vel_long ;;
+    vel-long-more-a) k_sweep_vel_long_more 1.0 ;;
+    vel-long-more-b) k_sweep_vel_long_more 0.5 ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b beyond eval figures" >&2; exit 2 ;;
   esac
 done

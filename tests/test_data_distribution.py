@@ -430,9 +430,9 @@ def test_scheduler_exchanges_are_disjoint_and_all_delivered_on_random_teams():
         slots = expert.act(env.state())
         target, _ = env.decode(slots)
         sending = target >= 0
-        addressed = torch.zeros_like(sending).scatter_(1, target.clamp_min(0), sending)
-        assert not bool((addressed & sending).any())  # a receiver does not send
-        assert bool((torch.zeros(4, 20).scatter_add_(1, target.clamp_min(0), sending.float()) <= 1).all())
+        times_addressed = torch.zeros(4, 20).scatter_add_(1, target.clamp_min(0), sending.float())
+        assert bool((times_addressed <= 1).all())  # nobody is addressed twice
+        assert not bool(((times_addressed > 0) & sending).any())  # a receiver does not send
         env.step(slots)
         request, answer = env.last_phases
         assert torch.equal(request.delivered, sending)
