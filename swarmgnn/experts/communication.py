@@ -25,6 +25,7 @@ from torch import Tensor
 from swarmgnn.core.spaces import ActionSpace
 from swarmgnn.envs.data_distribution.buffers import TIMESTAMP
 from swarmgnn.envs.data_distribution.env import HALF_STEP
+from swarmgnn.envs.data_distribution.radio import signal_share
 from swarmgnn.envs.data_distribution.slots import slot_of_target
 
 DEFAULT_MST_P = 0.08  # the original's tuned values at 40 stationary robots (tuned-power.csv, 250 m)
@@ -141,17 +142,24 @@ class RandomFloodingExpert:
 SINR_MARGIN = 1e-9  # relative: an exchange the scheduler keeps passes the env's own test despite rounding
 
 
+def _put(values: Tensor, index: Tensor, new: Tensor, mask: Tensor) -> None:
+    """In place: `values[b, index[b]] = new[b]` where `mask[b]` (`index`, `new`, `mask`: `[B, 1]`)."""
+    values.scatter_(1, index, torch.where(mask, new, values.gather(1, index)))
+
+
 class SchedulerExpert:
     """Centralized: every step, the exchanges {i, j} in decreasing order of the age of information
     they remove, `sum_k |ts_ik - ts_jk|` (what i and j learn from each other's buffers, their own
     entries stamped as the step sends them), each kept when both robots are still free and every
     kept exchange still passes the SINR test (`radio.reaches`) with all requests on the air, and
-    then with all answers on the air. Only pairs that pass over the noise alone are tried. The
+    then with all answers on the air. Only pairs that pass over the noise alone are candidates. The
     robot with the larger x coordinate sends, the other answers: a rule both robots of a pair can
     apply from their own buffers. Full power; deterministic.
 
-    The power each robot hears in either phase is kept as a running sum, so trying a pair costs
-    O(B N); the pairs tried are those within range (about N x degree / 2).
+    Each round tests every candidate against the exchanges kept so far, `[B, C, N]` at once, and
+    keeps the best that passes. A candidate that fails once fails in every later round (the kept
+    set only adds interference), so this is the greedy pass in score order, with one round per
+    kept exchange (about 2-3 at 40 robots) instead of one per candidate.
     """
 
     def __init__(self, action_space: ActionSpace) -> None:
@@ -160,50 +168,51 @@ class SchedulerExpert:
     def act(self, state: dict[str, Tensor]) -> Tensor:
         gain, pos = state["gain"], state["pos"]
         b, n, _ = pos.shape
+        dev = pos.device
         levels, level = _full_power(state)
-        power = float(state["level_mw"][level])
-        noise, threshold = float(state["noise_mw"]), float(state["sinr_threshold"])
-        share = threshold / (1.0 + threshold) * (1.0 + SINR_MARGIN)  # s >= share (N0 + all heard), radio.reaches
+        noise = float(state["noise_mw"])
+        share = signal_share(float(state["sinr_threshold"])) * (1.0 + SINR_MARGIN)
         stamps = state["buffer"][..., TIMESTAMP].double().clone()
-        own = torch.arange(n, device=pos.device)
+        own = torch.arange(n, device=dev)
         stamps[:, own, own] = state["time"].double().unsqueeze(1) + HALF_STEP  # stamped as the step sends
         value = torch.cdist(stamps, stamps, p=1)  # [B, i, j]: sum_k |ts_ik - ts_jk|
-        received = gain * power  # [B, i, j]: i's full power at j
-        upper = torch.ones(n, n, dtype=torch.bool, device=pos.device).triu(1)
+        received = gain * float(state["level_mw"][level])  # [B, i, j]: i's full power at j
+        upper = torch.ones(n, n, dtype=torch.bool, device=dev).triu(1)
         in_range = received >= share * (noise + received)
         score = value.masked_fill(~(upper & in_range & (value > 0)), float("-inf")).flatten(1)
-        order = score.argsort(dim=1, descending=True)  # [B, N*N]
-        tries = int(torch.isfinite(score).sum(dim=1).max())
-        envs = torch.arange(b, device=pos.device)
-        target = torch.full((b, n), -1, dtype=torch.long, device=pos.device)
-        busy = torch.zeros(b, n, dtype=torch.bool, device=pos.device)
-        # Per phase (requests, answers): the power every robot hears, and the signal each of its
-        # receivers must pick out (inf: not a receiver, nothing to pass).
-        heard = [torch.zeros(b, n, dtype=torch.float64, device=pos.device) for _ in range(2)]
-        signal = [torch.full((b, n), float("inf"), dtype=torch.float64, device=pos.device) for _ in range(2)]
-        x = pos[..., 0]
-        for t in range(tries):
-            pair = order[:, t]
-            first, second = pair // n, pair % n
-            open_pair = torch.isfinite(score[envs, pair]) & ~busy[envs, first] & ~busy[envs, second]
-            if not bool(open_pair.any()):
-                continue
-            east = x[envs, first] >= x[envs, second]
-            sender = torch.where(east, first, second)
-            receiver = torch.where(east, second, first)
-            trials = []
-            keep = open_pair
-            for phase, (src, dst) in enumerate(((sender, receiver), (receiver, sender))):
-                heard_trial = heard[phase] + received[envs, src]
-                signal_trial = signal[phase].clone()
-                signal_trial[envs, dst] = received[envs, src, dst]
-                keep = keep & (signal_trial >= share * (noise + heard_trial)).all(dim=1)
-                trials.append((heard_trial, signal_trial))
-            kept = keep.unsqueeze(1)
-            for phase, (heard_trial, signal_trial) in enumerate(trials):
-                heard[phase] = torch.where(kept, heard_trial, heard[phase])
-                signal[phase] = torch.where(kept, signal_trial, signal[phase])
-            target[envs, sender] = torch.where(keep, receiver, target[envs, sender])
-            busy[envs, sender] |= keep
-            busy[envs, receiver] |= keep
-        return slot_of_target(target, levels, level)
+        count = int(torch.isfinite(score).sum(dim=1).max())
+        order = score.argsort(dim=1, descending=True)[:, :count]  # [B, C] candidates, best first
+        valid = torch.isfinite(score.gather(1, order))
+        first, second = order // n, order % n
+        east = pos[..., 0].gather(1, first) >= pos[..., 0].gather(1, second)
+        sender, receiver = torch.where(east, first, second), torch.where(east, second, first)
+        rows = torch.arange(b, device=dev).unsqueeze(1)
+        # Per phase (requests, answers): who transmits and to whom, the power each candidate adds at
+        # every robot [B, C, N], and its own signal at its addressee [B, C].
+        phases = [(sender, receiver), (receiver, sender)]
+        added = [received[rows, src] for src, _ in phases]
+        wanted = [received[rows, src, dst] for src, dst in phases]
+        # The power every robot hears, and the signal each receiver must pick out (inf: no receiver).
+        heard = [torch.zeros(b, n, dtype=torch.float64, device=dev) for _ in phases]
+        signal = [torch.full((b, n), float("inf"), dtype=torch.float64, device=dev) for _ in phases]
+        target = torch.full((b, n), -1, dtype=torch.long, device=dev)
+        busy = torch.zeros(b, n, dtype=torch.bool, device=dev)
+        envs = torch.arange(b, device=dev)
+        while True:
+            passes = valid & ~busy.gather(1, sender) & ~busy.gather(1, receiver)
+            for k, (_, dst) in enumerate(phases):
+                total = noise + (heard[k].unsqueeze(1) + added[k])  # [B, C, N]: all the power heard, noise included
+                kept_still_pass = (signal[k].unsqueeze(1) >= share * total).all(dim=2)
+                passes &= kept_still_pass & (wanted[k] >= share * total.gather(2, dst.unsqueeze(2)).squeeze(2))
+            chosen = passes.any(dim=1)  # [B]
+            if not bool(chosen.any()):
+                return slot_of_target(target, levels, level)
+            pick = passes.to(torch.uint8).argmax(dim=1, keepdim=True)  # the best candidate that passes
+            picked = chosen.unsqueeze(1)
+            for k, (_, dst) in enumerate(phases):
+                heard[k] = torch.where(picked, heard[k] + added[k][envs, pick[:, 0]], heard[k])
+                _put(signal[k], dst.gather(1, pick), wanted[k].gather(1, pick), picked)
+            s_pick, r_pick = sender.gather(1, pick), receiver.gather(1, pick)
+            _put(target, s_pick, r_pick, picked)
+            _put(busy, s_pick, picked, picked)
+            _put(busy, r_pick, picked, picked)

@@ -60,6 +60,12 @@ class Radio:
         return torch.pow(10.0, -self.path_loss_db(dist) / 10.0)
 
 
+def signal_share(threshold: float) -> float:
+    """The share of all the power a receiver hears that the wanted signal must reach:
+    `s >= gamma (N0 + T - s)` is `s >= gamma / (1 + gamma) (N0 + T)` with T all the power heard."""
+    return threshold / (1.0 + threshold)
+
+
 def reaches(gain: Tensor, power_mw: Tensor, noise_mw: float, threshold: float) -> Tensor:
     """`[B, N, N]` bool: robot i's signal passes the SINR test at robot j (`[b, i, j]`).
 
@@ -71,7 +77,7 @@ def reaches(gain: Tensor, power_mw: Tensor, noise_mw: float, threshold: float) -
         gain: `[B, N, N]` channel gains, diagonal 0. power_mw: `[B, N]` transmit power, 0 for silent robots.
     """
     signal = gain * power_mw.double().unsqueeze(-1)  # [B, i, j]: i's power received at j
-    bound = (threshold / (1.0 + threshold)) * (noise_mw + signal.sum(dim=1, keepdim=True))  # [B, 1, j]
+    bound = signal_share(threshold) * (noise_mw + signal.sum(dim=1, keepdim=True))  # [B, 1, j]
     return signal >= bound
 
 
