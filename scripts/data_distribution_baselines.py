@@ -93,15 +93,16 @@ def main() -> None:
     torch.set_num_threads(1)
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     quick = "--quick" in sys.argv
-    chosen = next((a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--settings=")), None)
-    unknown = set(chosen.split(",")) - set(SETTINGS) if chosen else set()
+    listed = next((a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--settings=")), None)
+    chosen = set(listed.split(",")) if listed else set(SETTINGS)
+    unknown = chosen - set(SETTINGS)
     if unknown:
         sys.exit(f"error: --settings: unknown {sorted(unknown)}; allowed: {', '.join(SETTINGS)}")
     out = Path(args[0]) if args else Path("docs/results/data_distribution/baselines.json")
     tune_episodes, test_episodes = (4, 4) if quick else (16, 32)
     results = json.loads(out.read_text()) if out.is_file() else {}
     for name, setting in SETTINGS.items():
-        if chosen and name not in chosen.split(","):
+        if name not in chosen:
             continue
         entry: dict[str, dict] = results.get(name, {})
         missing = [baseline for baseline in BASELINES if baseline not in entry]
