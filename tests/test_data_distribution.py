@@ -421,6 +421,41 @@ def test_scheduler_takes_the_pair_that_learns_most():
     assert target.tolist() == [[-1, -1, 1]]  # {1, 2}: robot 2 is east and sends
 
 
+def test_velocity_scheduler_takes_the_pair_whose_velocities_disagree_most():
+    # The line of the test above, with the timestamps favouring {1, 2} (the AoI score's pick) and
+    # the velocity tables favouring {0, 1}: 0 holds 1's velocity far from what 1 holds of itself.
+    env = placed_env(LINE)
+    state = env.get_state()
+    state["time"] = torch.tensor([10.0])
+    state["buffer"][0, [0, 1, 2], [0, 1, 2], TIMESTAMP] = 10.0
+    state["buffer"][0, 0, 1, TIMESTAMP] = 9.0
+    state["buffer"][0, 1, 0, TIMESTAMP] = 9.0
+    state["vel"][0] = torch.tensor([[1.0, 0.0], [1.0, 3.0], [1.0, 0.5]])
+    state["buffer"][0, [0, 1, 2], [0, 1, 2], VX : VX + 2] = state["vel"][0]
+    state["buffer"][0, 0, 1, VX : VX + 2] = torch.tensor([1.0, -3.0])  # 0's copy of 1 is stale
+    env.set_state(state)
+    aoi_target, _ = env.decode(SchedulerExpert(env.action_space).act(env.state()))
+    assert aoi_target.tolist() == [[-1, -1, 1]]
+    velocity = SchedulerExpert(env.action_space, score="velocity")
+    value = velocity.exchange_value(env.state())[0]
+    own = env.state()["vel"][0].double()
+    table = env.state()["buffer"][0, ..., VX : VX + 2].double().clone()
+    table[[0, 1, 2], [0, 1, 2]] = own
+    for i in range(3):
+        for j in range(3):
+            assert value[i, j].item() == pytest.approx(float((table[i] - table[j]).pow(2).sum().sqrt()))
+    target, _ = env.decode(velocity.act(env.state()))
+    assert target.tolist() == [[-1, 0, -1]]  # {0, 1}: robot 1 is east and sends
+
+
+def test_velocity_scheduler_is_silent_when_every_velocity_table_agrees():
+    env = placed_env(LINE)  # stationary robots: every velocity is 0
+    slots = SchedulerExpert(env.action_space, score="velocity").act(env.state())
+    assert torch.all(slots == 0)
+    with pytest.raises(ValueError, match="score: unknown 'speed'; allowed: aoi, velocity"):
+        SchedulerExpert(env.action_space, score="speed")
+
+
 def test_scheduler_exchanges_are_disjoint_and_all_delivered_on_random_teams():
     env = DataDistributionEnv(num_envs=4, n_agents=20, seed=1)
     env.reset(seed=1)

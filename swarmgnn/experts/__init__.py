@@ -5,6 +5,7 @@ numbers, the others ignore the seed.
 """
 
 from collections.abc import Callable
+from functools import partial
 
 from swarmgnn.core.env import Expert
 from swarmgnn.core.registry import Registry
@@ -109,6 +110,10 @@ EXPERTS.register(
     "aoi_scheduler",
     "data_distribution: centralized, sees every buffer: the two-way exchanges of most AoI removed that all pass SINR",
 )(_deterministic(SchedulerExpert))
+EXPERTS.register(
+    "velocity_scheduler",
+    "data_distribution: the centralized scheduler by velocity disagreement settled (flocking on relayed velocities)",
+)(_deterministic(partial(SchedulerExpert, score="velocity")))
 EXPERTS.register("vrp_pyvrp", "coverage: the same prize-collecting routing problem solved by PyVRP")(vrp_pyvrp)
 # The default VRP expert is the one that covers more on the same episodes: PyVRP (docs/results/coverage.md).
 EXPERTS.register("vrp", "coverage: the default VRP expert, vrp_pyvrp (it covers more than vrp_ortools)")(vrp_pyvrp)

@@ -13,8 +13,10 @@ highest power level.
 - `RandomFloodingExpert`: each robot pushes to a uniformly random robot (itself: silence) with
   probability p (the original runs it on the push protocol).
 - `SchedulerExpert` (not one of the original's): a centralized scheduler that sees every buffer and
-  the radio. Each step it picks, greedily by the age of information they remove, a set of two-way
-  exchanges that all pass the SINR test in both phases. An upper reference, and an expert to imitate.
+  the radio. Each step it picks, greedily by the age of information they remove (`score="aoi"`) or
+  by the velocity disagreement they settle (`score="velocity"`, for flocking on relayed
+  velocities), a set of two-way exchanges that all pass the SINR test in both phases. An upper
+  reference, and an expert to imitate.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import torch
 from torch import Tensor
 
 from swarmgnn.core.spaces import ActionSpace
-from swarmgnn.envs.data_distribution.buffers import TIMESTAMP
+from swarmgnn.envs.data_distribution.buffers import TIMESTAMP, VX, VY
 from swarmgnn.envs.data_distribution.env import HALF_STEP
 from swarmgnn.envs.data_distribution.radio import signal_share
 from swarmgnn.envs.data_distribution.slots import slot_of_target
@@ -139,6 +141,7 @@ class RandomFloodingExpert:
         return _speak_with_probability(pick, self.p, self.generator, levels, level)
 
 
+SCHEDULER_SCORES = ("aoi", "velocity")
 SINR_MARGIN = 1e-9  # relative: an exchange the scheduler keeps passes the env's own test despite rounding
 
 
@@ -148,13 +151,19 @@ def _put(values: Tensor, index: Tensor, new: Tensor, mask: Tensor) -> None:
 
 
 class SchedulerExpert:
-    """Centralized: every step, the exchanges {i, j} in decreasing order of the age of information
-    they remove, `sum_k |ts_ik - ts_jk|` (what i and j learn from each other's buffers, their own
-    entries stamped as the step sends them), each kept when both robots are still free and every
-    kept exchange still passes the SINR test (`radio.reaches`) with all requests on the air, and
-    then with all answers on the air. Only pairs that pass over the noise alone are candidates. The
-    robot with the larger x coordinate sends, the other answers: a rule both robots of a pair can
-    apply from their own buffers. Full power; deterministic.
+    """Centralized: every step, the exchanges {i, j} in decreasing order of their score, each kept
+    when both robots are still free and every kept exchange still passes the SINR test
+    (`radio.reaches`) with all requests on the air, and then with all answers on the air. Only
+    pairs that pass over the noise alone are candidates. The robot with the larger x coordinate
+    sends, the other answers: a rule both robots of a pair can apply from their own buffers. Full
+    power; deterministic.
+
+    Scores (`[B, i, j]`, from the buffers, each robot's own entry as the step sends it):
+    - `aoi`: the age of information the exchange removes, `sum_k |ts_ik - ts_jk|`: what i and j
+      learn from each other's buffers.
+    - `velocity`: how far apart their velocity tables are, `sqrt(sum_k |v_ik - v_jk|^2)`: what the
+      exchange changes in the velocities a flock on relayed information aligns with. Robots whose
+      tables agree (all, when nothing moves) are not candidates.
 
     Each round tests every candidate against the exchanges kept so far, `[B, C, N]` at once, and
     keeps the best that passes. A candidate that fails once fails in every later round (the kept
@@ -162,8 +171,24 @@ class SchedulerExpert:
     kept exchange (about 2-3 at 40 robots) instead of one per candidate.
     """
 
-    def __init__(self, action_space: ActionSpace) -> None:
+    def __init__(self, action_space: ActionSpace, score: str = "aoi") -> None:
+        if score not in SCHEDULER_SCORES:
+            raise ValueError(f"score: unknown {score!r}; allowed: {', '.join(SCHEDULER_SCORES)}")
         self.action_space = action_space
+        self.score = score
+
+    def exchange_value(self, state: dict[str, Tensor]) -> Tensor:
+        """`[B, i, j]` (float64): the score of an exchange between robots i and j (class docstring)."""
+        buffer = state["buffer"]
+        own = torch.arange(buffer.shape[1], device=buffer.device)
+        if self.score == "velocity":
+            vel = buffer[..., VX : VY + 1].double().clone()  # [B, i, k, 2]
+            vel[:, own, own] = state["vel"].double()
+            flat = vel.flatten(2)  # exact distances: tables that agree score 0, not rounding noise
+            return torch.cdist(flat, flat, compute_mode="donot_use_mm_for_euclid_dist")
+        stamps = buffer[..., TIMESTAMP].double().clone()
+        stamps[:, own, own] = state["time"].double().unsqueeze(1) + HALF_STEP  # stamped as the step sends
+        return torch.cdist(stamps, stamps, p=1)
 
     def act(self, state: dict[str, Tensor]) -> Tensor:
         gain, pos = state["gain"], state["pos"]
@@ -172,10 +197,7 @@ class SchedulerExpert:
         levels, level = _full_power(state)
         noise = float(state["noise_mw"])
         share = signal_share(float(state["sinr_threshold"])) * (1.0 + SINR_MARGIN)
-        stamps = state["buffer"][..., TIMESTAMP].double().clone()
-        own = torch.arange(n, device=dev)
-        stamps[:, own, own] = state["time"].double().unsqueeze(1) + HALF_STEP  # stamped as the step sends
-        value = torch.cdist(stamps, stamps, p=1)  # [B, i, j]: sum_k |ts_ik - ts_jk|
+        value = self.exchange_value(state)
         received = gain * float(state["level_mw"][level])  # [B, i, j]: i's full power at j
         upper = torch.ones(n, n, dtype=torch.bool, device=dev).triu(1)
         in_range = received >= share * (noise + received)
