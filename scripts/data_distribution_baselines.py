@@ -5,8 +5,9 @@
 For every setting (40 stationary robots; transmit power; team size; random-walk robots; flocking):
 MST and random flooding pick their probability p from the original's grid on held-out episodes
 (seed 1000), then every baseline runs on the test episodes (seed 10000, the seed `swarmgnn eval`
-uses). Round robin, MST and the centralized scheduler (`aoi_scheduler`, not one of the original's:
-it sees every buffer) run on the two-way protocol, random flooding on push (the original's).
+uses). Round robin, MST and the centralized schedulers (`aoi_scheduler`, and `velocity_scheduler`
+on moving robots only; not the original's: they see every buffer) run on the two-way protocol,
+random flooding on push (the original's).
 Writes {setting: {baseline: {p, aoi, aoi_ci, variance, variance_ci, tuning: {p: aoi}}}}; a baseline
 already in OUT.json is kept, the others are added.
 """
@@ -24,7 +25,8 @@ import torch
 from swarmgnn.envs.registry import make_task
 from swarmgnn.experts import MSTExpert, RandomFloodingExpert, RoundRobinExpert, SchedulerExpert
 
-BASELINES = ("round_robin", "mst", "random_flooding", "aoi_scheduler")
+BASELINES = ("round_robin", "mst", "random_flooding", "aoi_scheduler", "velocity_scheduler")
+MOVING_ONLY = ("velocity_scheduler",)  # its score is 0 for robots at rest: silence
 TUNED = ("mst", "random_flooding")  # the baselines with a probability p
 P_GRID = (0.04, 0.06, 0.08, 0.1, 0.12, 0.15)  # the original's tune_baselines.py grid
 TUNE_SEED, TEST_SEED = 1000, 10000
@@ -72,8 +74,8 @@ def run(setting: dict, expert_name: str, p: float, episodes: int, seed: int) -> 
         expert = MSTExpert(env.action_space, p=p, seed=seed)
     elif expert_name == "random_flooding":
         expert = RandomFloodingExpert(env.action_space, p=p, seed=seed)
-    elif expert_name == "aoi_scheduler":
-        expert = SchedulerExpert(env.action_space)
+    elif expert_name in ("aoi_scheduler", "velocity_scheduler"):
+        expert = SchedulerExpert(env.action_space, score=expert_name.split("_")[0])
     else:
         expert = RoundRobinExpert(env.action_space)
     env.reset()
@@ -105,7 +107,8 @@ def main() -> None:
         if name not in chosen:
             continue
         entry: dict[str, dict] = results.get(name, {})
-        missing = [baseline for baseline in BASELINES if baseline not in entry]
+        moving = setting.get("mobility", "stationary") != "stationary"
+        missing = [b for b in BASELINES if b not in entry and (moving or b not in MOVING_ONLY)]
         if not missing:
             continue
         start = time.time()

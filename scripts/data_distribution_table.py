@@ -19,12 +19,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 ORIGINAL_BASELINES = ("mst", "random_flooding", "round_robin")
-BASELINES = (*ORIGINAL_BASELINES, "aoi_scheduler")
+BASELINES = (*ORIGINAL_BASELINES, "aoi_scheduler", "velocity_scheduler")
 LABELS = {
     "mst": "MST",
     "random_flooding": "random flooding",
     "round_robin": "round robin",
     "aoi_scheduler": "centralized scheduler",
+    "velocity_scheduler": "velocity scheduler",
 }
 # The original's tuned baselines at 40 stationary robots (Learning-Connectivity,
 # tuned_baselines_csv/old/tuned-power.csv, MIT licence): mean AoI by transmission range.
@@ -91,7 +92,8 @@ def main() -> None:
         for baseline in BASELINES:
             xs = [x for name, x in table if baseline in data.get(name, {})]
             ys = [data[name][baseline]["aoi"] for name, _ in table if baseline in data.get(name, {})]
-            ax.plot(xs, ys, marker="o", label=LABELS[baseline])
+            if xs:  # the velocity scheduler runs on moving robots only, none of these settings
+                ax.plot(xs, ys, marker="o", label=LABELS[baseline])
         ax.set_xscale("log")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("mean AoI (time units)")
