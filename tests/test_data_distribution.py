@@ -456,6 +456,17 @@ def test_velocity_scheduler_is_silent_when_every_velocity_table_agrees():
         SchedulerExpert(env.action_space, score="speed")
 
 
+def test_registered_schedulers_rank_by_their_own_score():
+    env = DataDistributionEnv(num_envs=2, n_agents=12, mobility="flocking", seed=4)
+    env.reset(seed=4)
+    for _ in range(5):
+        env.step(EXPERTS.get("aoi_scheduler")(env.action_space, 0).act(env.state()))
+    for name, score in (("aoi_scheduler", "aoi"), ("velocity_scheduler", "velocity")):
+        registered = EXPERTS.get(name)(env.action_space, 0)
+        assert registered.score == score
+        assert torch.equal(registered.act(env.state()), SchedulerExpert(env.action_space, score=score).act(env.state()))
+
+
 def test_scheduler_exchanges_are_disjoint_and_all_delivered_on_random_teams():
     env = DataDistributionEnv(num_envs=4, n_agents=20, seed=1)
     env.reset(seed=1)
