@@ -219,7 +219,6 @@ class SchedulerExpert:
         signal = [torch.full((b, n), float("inf"), dtype=torch.float64, device=dev) for _ in phases]
         target = torch.full((b, n), -1, dtype=torch.long, device=dev)
         busy = torch.zeros(b, n, dtype=torch.bool, device=dev)
-        envs = torch.arange(b, device=dev)
         while True:
             passes = valid & ~busy.gather(1, sender) & ~busy.gather(1, receiver)
             for k, (_, dst) in enumerate(phases):
@@ -232,7 +231,7 @@ class SchedulerExpert:
             pick = passes.to(torch.uint8).argmax(dim=1, keepdim=True)  # the best candidate that passes
             picked = chosen.unsqueeze(1)
             for k, (_, dst) in enumerate(phases):
-                heard[k] = torch.where(picked, heard[k] + added[k][envs, pick[:, 0]], heard[k])
+                heard[k] = torch.where(picked, heard[k] + added[k][rows, pick].squeeze(1), heard[k])
                 _put(signal[k], dst.gather(1, pick), wanted[k].gather(1, pick), picked)
             s_pick, r_pick = sender.gather(1, pick), receiver.gather(1, pick)
             _put(target, s_pick, r_pick, picked)
