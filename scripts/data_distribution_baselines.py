@@ -23,7 +23,7 @@ from pathlib import Path
 import torch
 
 from swarmgnn.envs.registry import make_task
-from swarmgnn.experts import MSTExpert, RandomFloodingExpert, RoundRobinExpert, SchedulerExpert
+from swarmgnn.experts import EXPERTS, MSTExpert, RandomFloodingExpert
 
 BASELINES = ("round_robin", "mst", "random_flooding", "aoi_scheduler", "velocity_scheduler")
 MOVING_ONLY = ("velocity_scheduler",)  # its score is 0 for robots at rest: silence
@@ -74,10 +74,8 @@ def run(setting: dict, expert_name: str, p: float, episodes: int, seed: int) -> 
         expert = MSTExpert(env.action_space, p=p, seed=seed)
     elif expert_name == "random_flooding":
         expert = RandomFloodingExpert(env.action_space, p=p, seed=seed)
-    elif expert_name in ("aoi_scheduler", "velocity_scheduler"):
-        expert = SchedulerExpert(env.action_space, score=expert_name.split("_")[0])
-    else:
-        expert = RoundRobinExpert(env.action_space)
+    else:  # round robin and the schedulers: no p, as registered
+        expert = EXPERTS.get(expert_name)(env.action_space, seed)
     env.reset()
     for _ in range(steps):
         result = env.step(expert.act(env.state()))
