@@ -18,6 +18,7 @@ from rich.table import Table
 from swarmgnn.bench.cli import bench_app
 from swarmgnn.core.errors import ConfigError, RunError, SwarmgnnError
 from swarmgnn.core.parsing import int_list
+from swarmgnn.experiment.allocator import keep_freed_memory
 from swarmgnn.report.command import report
 from swarmgnn.sweep.command import sweep
 
@@ -408,6 +409,7 @@ def list_cmd(
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `swarmgnn` script: usage errors too become one line and exit 2."""
+    keep_freed_memory()
     try:
         result = app(args=argv, prog_name="swarmgnn", standalone_mode=False)
     except typer.Abort:

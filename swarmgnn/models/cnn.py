@@ -122,9 +122,12 @@ class CNNBackbone(nn.Module):
     def encode(self, images: Tensor) -> Tensor:
         """`[M, C, S, S]` images (uint8 0..255 or float 0..1) -> `[M, out_dim]` embeddings."""
         dtype = self.linear[1].weight.dtype
-        x = images.to(dtype) / 255 if images.dtype == torch.uint8 else images.to(dtype)
         # Channels-last convolutions run about 1.8x faster here (CPU, fwd + bwd); same numbers.
-        return self.linear(self.convs(x.contiguous(memory_format=torch.channels_last)))
+        # The reorder is done on the input's own dtype (bytes for uint8), and `to` keeps it.
+        x = images.contiguous(memory_format=torch.channels_last).to(dtype)
+        if images.dtype == torch.uint8:
+            x = x.div_(255)  # `to` made a new float tensor
+        return self.linear(self.convs(x))
 
     def images(self, graph: GraphBatch) -> Tensor:
         """`graph.agent_image` checked against the settings, as `[B * N, C, S, S]`."""

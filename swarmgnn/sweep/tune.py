@@ -150,10 +150,12 @@ def _trainable(
     from ray import tune
 
     from swarmgnn.core.config import parse_config
+    from swarmgnn.experiment.allocator import keep_freed_memory
     from swarmgnn.experiment.config import config_from_dict
     from swarmgnn.sweep.evaluation import evaluate_trial, needs_eval
     from swarmgnn.sweep.trial import FINISHED, trial_state
 
+    keep_freed_memory()  # a Ray worker is a process of its own
     name = params["trial"]
     trial = trials[name]
     latest = {"value": math.nan, "transitions": 0}

@@ -1,0 +1,47 @@
+"""How the process's C allocator treats freed memory: kept for reuse rather than handed back.
+
+glibc's malloc serves every block above 32 MiB (its largest mmap threshold) with a fresh `mmap`
+and returns it with `munmap` when freed. A CNN's minibatch makes such blocks at every layer
+(2,400 images x 8 channels x 32 x 32 floats is 79 MB), so each forward and backward pass faults
+in, and the kernel zeroes, hundreds of MB of new pages: on this 2-core machine PPO on 64 x 64
+images spent 46% of its time in the kernel. `keep_freed_memory` makes malloc take every block
+from its heap and keep what is freed there, so the next pass reuses the same pages: the same run
+took 63 s instead of 121 s. The cost is that the process's resident memory stays at its peak.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+
+# mallopt parameters (glibc's malloc.h).
+M_TRIM_THRESHOLD = -1
+M_MMAP_MAX = -4
+
+# Freed memory at the top of the heap is handed back only beyond this many bytes.
+TRIM_THRESHOLD = 2**31 - 1
+
+_applied = False
+
+
+def keep_freed_memory() -> bool:
+    """Tell glibc's malloc to serve large blocks from its heap and keep freed memory there.
+
+    Process-wide, and applied once; returns whether it took effect (False where the C library
+    is not glibc, which then keeps its own behaviour).
+    """
+    global _applied
+    if _applied:
+        return True
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    mallopt.restype = ctypes.c_int
+    _applied = bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return _applied
