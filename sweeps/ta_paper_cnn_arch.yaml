@@ -6,6 +6,7 @@ name: ta_paper_cnn_arch
 base: ../configs/ta_cnn_mappo.yaml
 overrides:
   train.total_transitions: 96000
+  train.checkpoint_every: 16000   # a trial stopped part-way resumes from its last 16k
 grid:
   model.options.actor.kernel: [3, 5, 7]
   model.options.actor.channels: [[8, 8, 8], [16, 16, 16], [16, 16, 8], [64, 32, 16]]

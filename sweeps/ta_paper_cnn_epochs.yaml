@@ -6,6 +6,7 @@ name: ta_paper_cnn_epochs
 base: ../configs/ta_cnn_mappo.yaml
 overrides:
   train.total_transitions: 96000
+  train.checkpoint_every: 16000   # a trial stopped part-way resumes from its last 16k
 grid:
   learner.options.epochs: [2, 8, 32]
 seeds: [0, 1]

@@ -6,6 +6,7 @@ name: ta_paper_cnn_lr
 base: ../configs/ta_cnn_mappo.yaml
 overrides:
   train.total_transitions: 96000
+  train.checkpoint_every: 16000   # a trial stopped part-way resumes from its last 16k
 grid:
   learner.options.lr: [1.0e-5, 5.0e-5, 1.0e-4, 1.0e-3]
 seeds: [0, 1]

@@ -6,6 +6,7 @@ name: ta_paper_cnn_minibatch
 base: ../configs/ta_cnn_mappo.yaml
 overrides:
   train.total_transitions: 96000
+  train.checkpoint_every: 16000   # a trial stopped part-way resumes from its last 16k
 grid:
   learner.options.minibatch_size: [16, 128, 256]
 seeds: [0, 1]
