@@ -14,6 +14,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.csgraph import minimum_spanning_tree as scipy_mst
 
 from swarmgnn.core.errors import ConfigError
+from swarmgnn.core.spaces import EdgeChoiceActions
 from swarmgnn.envs.data_distribution.buffers import (
     FIELDS,
     LAST_CONTACT,
@@ -579,6 +580,58 @@ def test_buffer_graph():
             robot = graph.x[graph.agent_index[e, i]]
             assert robot[:3].tolist() == [1.0, 0.0, 0.0] and float(robot[3]) == pytest.approx(t / 500.0)
     assert graph.node_type.view(b, per_env)[:, :n].eq(0).all() and graph.node_type.view(b, per_env)[:, n:].eq(1).all()
+
+
+def test_candidate_range_blocks_the_teammates_a_buffer_places_far_away():
+    """4 robots on a line at 0, 200, 400, 600 m; robot 0 has heard of robots 1 and 2 (its buffer
+    places them at 200 and 450 m: 2's entry is old) and never of robot 3. With a 250 m range, robot
+    0's slot for robot 2 is blocked at both power levels; silence, robot 1 and the unknown robot 3
+    stay open. Blocked candidates get probability 0 in the edge-choice head."""
+    from swarmgnn.envs.data_distribution.graph import BufferGraphBuilder
+    from swarmgnn.models.heads import EdgeChoiceHead, head_config
+
+    n, levels = 4, 2
+    pos = torch.tensor([[[0.0, 0.0], [200.0, 0.0], [400.0, 0.0], [600.0, 0.0]]])
+    buf = empty_buffers(pos, torch.zeros(1, n, 2))
+    buf[0, 0, 1, X : X + 2] = torch.tensor([200.0, 0.0])
+    buf[0, 0, 1, PARENT] = 0.0
+    buf[0, 0, 2, X : X + 2] = torch.tensor([450.0, 0.0])
+    buf[0, 0, 2, PARENT] = 1.0
+    obs = {"buffer": buf, "pos": pos, "vel": torch.zeros(1, n, 2), "time": torch.tensor([5.0])}
+    open_graph = BufferGraphBuilder((0.5, 1.0))(obs)
+    assert open_graph.blocked is None
+    graph = BufferGraphBuilder((0.5, 1.0), candidate_range=250.0)(obs)
+    assert torch.equal(graph.edge_index, open_graph.edge_index)  # the same edges and slots
+    assert not bool(graph.blocked[~graph.candidate].any())
+    into = graph.candidate & (graph.edge_index[1] == graph.agent_index[0, 0])
+    # Robot 0's slots: m = 0 (silence), 1 (robot 1), 2 (robot 2), 3 (robot 3), two levels each.
+    assert graph.blocked[into].tolist() == [False, False, False, False, True, True, False, False]
+    for i in range(1, n):  # the others know nobody: all open
+        into_i = graph.candidate & (graph.edge_index[1] == graph.agent_index[0, i])
+        assert not bool(graph.blocked[into_i].any())
+
+    head = EdgeChoiceHead(EdgeChoiceActions(n * levels), 3, head_config({"hidden": [8]}), edge_dim=2)
+    node_h = torch.randn(graph.num_nodes, 3)
+    with torch.no_grad():
+        probs = head(node_h[graph.agent_index.reshape(-1)].view(1, n, 3), graph, node_h).probs
+    assert probs[0, 0, 4:6].tolist() == [0.0, 0.0]
+    assert float(probs[0, 0].sum()) == pytest.approx(1.0) and bool((probs[0, 0, :4] > 0).all())
+    assert bool((probs[0, 1:] > 0).all())
+    # Every candidate of robot 0 blocked but silence: it stays silent.
+    graph.blocked[into] = True
+    graph.blocked[into.nonzero()[:levels].flatten()] = False
+    with torch.no_grad():
+        probs = head(node_h[graph.agent_index.reshape(-1)].view(1, n, 3), graph, node_h).probs
+    assert float(probs[0, 0, :levels].sum()) == pytest.approx(1.0)
+
+
+def test_candidate_range_is_a_task_option():
+    env = make_task("data_distribution", n_agents=6, num_envs=2, candidate_range=300.0)
+    assert env.graph_builder.candidate_range == 300.0
+    assert env.graph_builder(env.reset()).blocked is not None
+    with pytest.raises(ConfigError) as err:
+        make_task("data_distribution", candidate_range=0.0)
+    assert err.value.field == "task.options.candidate_range"
 
 
 # --- env -------------------------------------------------------------------------------------

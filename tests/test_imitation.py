@@ -298,6 +298,34 @@ def test_dagger_state_dict_round_trip() -> None:
     assert other.beta == dagger.beta and len(other.buffer) == 10
 
 
+def test_labels_the_action_mask_rules_out_are_left_out_of_the_loss() -> None:
+    """Edge-choice labels at blocked candidates (data_distribution's `candidate_range`) have
+    log-probability -inf: the loss is the mean over the other robots, and their share is reported."""
+    torch.manual_seed(0)
+    env = make_task("data_distribution", n_agents=6, num_envs=2, max_steps=5, candidate_range=1.0)
+    obs = env.reset(seed=0)
+    for _ in range(3):  # robots hear neighbours that are farther than 1 m: their slots get blocked
+        obs = env.step(torch.randint(0, 6, (2, 6))).obs
+    graph = env.graph_builder(obs)
+    b = env.graph_builder
+    head = {"hidden": [8]}
+    options = {"actor": {"backbone": "graphnet", "latent": 8, "steps": 1, "out_dim": 8}, "head": head}
+    policy = build_actor_critic(env.action_space, b.node_dim, b.edge_dim, options)
+    log_prob = policy.distribution(graph).log_prob(torch.zeros(2, 6, dtype=torch.long))  # silence: open
+    labels = torch.zeros(2, 6, dtype=torch.long)
+    probs = policy.distribution(graph).probs
+    blocked = probs == 0
+    assert bool(blocked.any()), "no slot was blocked"
+    envs, robots, slots = blocked.nonzero(as_tuple=True)
+    labels[envs[0], robots[0]] = slots[0]
+    loss, extra = imitation_loss(policy, graph, labels, env.action_space)
+    kept = torch.ones(2, 6, dtype=torch.bool)
+    kept[envs[0], robots[0]] = False
+    assert loss.item() == pytest.approx(-log_prob[kept].mean().item(), rel=1e-6)
+    assert extra["blocked_labels"] == pytest.approx(1 / 12)
+    loss.backward()  # finite, with gradients
+
+
 # --- continuous actions ----------------------------------------------------------------
 
 

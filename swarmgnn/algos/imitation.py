@@ -13,6 +13,7 @@ given (a BC dataset's rows, or the states DAgger labelled).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
@@ -50,21 +51,29 @@ def imitation_loss(
     """Loss of `policy` against `expert_actions` (`[M, N]` or `[M, N, A]`) on `graph` (M graphs).
 
     Returns the scalar loss and diagnostics: `accuracy` (share of robots whose deterministic
-    action equals the expert's; not for continuous actions) or `mse`.
+    action equals the expert's; not for continuous actions) or `mse`. An expert action that the
+    policy's action mask rules out (log-probability -inf: an edge choice `GraphBatch.blocked`) is
+    left out of the loss and counted in `blocked_labels` (their share of the robots).
     """
     if isinstance(action_space, ContinuousActions):
         predicted = policy.act(graph, deterministic=True)
         loss = F.mse_loss(predicted, expert_actions.to(predicted.dtype))
         return loss, {"mse": float(loss.detach())}
     dist = policy.distribution(graph)
-    loss = -dist.log_prob(expert_actions).mean()
+    log_prob = dist.log_prob(expert_actions)
+    extra: dict[str, float] = {}
+    if graph.blocked is not None:
+        possible = log_prob > -math.inf
+        log_prob = log_prob[possible]
+        extra["blocked_labels"] = 1.0 - float(possible.float().mean())
+    loss = -log_prob.mean() if log_prob.numel() else log_prob.sum()
     with torch.no_grad():
         predicted = dist.mode  # the argmax for the categorical distributions (no second forward pass)
         same = predicted == expert_actions
         if same.dim() > 2:  # multi-discrete: every component right
             same = same.all(dim=-1)
         accuracy = float(same.float().mean())
-    return loss, {"accuracy": accuracy}
+    return loss, {"accuracy": accuracy, **extra}
 
 
 def beta_schedule(rounds: int, start: float, decay: float, floor: float) -> float:

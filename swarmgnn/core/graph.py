@@ -22,6 +22,8 @@ class GraphBatch:
         agent_index: `[B, N]` node ids of the robots that act, in robot order.
         candidate: optional `[E]` bool, the edges a robot may choose (edge-choice actions:
             a robot's candidates are the flagged edges into its node, in edge order).
+        blocked: optional `[E]` bool, candidate edges that keep their place in the robot's
+            candidate order but may not be chosen now (a task's action mask); None: none is.
         complete_team: `n` when every environment's graph is its `n` robots and nothing else
             (nodes env-major: environment b holds nodes b*n .. b*n + n - 1) joined by every
             ordered pair of distinct robots; models may then use per-environment dense kernels
@@ -40,6 +42,7 @@ class GraphBatch:
     node_type: Tensor
     agent_index: Tensor
     candidate: Tensor | None = None
+    blocked: Tensor | None = None
     complete_team: int | None = None
     agent_image: Tensor | None = None
 

@@ -18,7 +18,8 @@ whose batch shape is `[B, N]`: `log_prob(actions)` and `entropy()` are `[B, N]`,
 Candidate edges (edge choice): `GraphBatch.candidate` is an optional `[E]` bool flag; the
 candidates of a robot are the flagged edges whose target is the robot's node, in edge
 order, and action k picks the k-th of them. `candidate_table` turns the flag into an
-`[B, N, K]` table of edge ids (-1 where padded).
+`[B, N, K]` table of edge ids (-1 where padded). `GraphBatch.blocked` (optional) marks candidates
+that keep their slot but get probability 0 (a task's action mask).
 """
 
 from __future__ import annotations
@@ -330,9 +331,10 @@ class EdgeChoiceHead(ActionHead):
     """`EdgeChoiceActions(K)`: a score per candidate edge, softmax over each robot's candidates.
 
     Score of edge (s -> t): `MLP([node_h[s], node_h[t], edge_attr])`; logits `[B, N, K]` hold the
-    scores in candidate order and -inf in the padding. K is the action space's `max_candidates`,
-    or more where the graph's robots have more (the same weights on a larger team). A robot without candidates gets one
-    dummy choice (logit 0 in slot 0): its action is 0, with log-prob 0 and entropy 0.
+    scores in candidate order and -inf in the padding and at blocked candidates. K is the action
+    space's `max_candidates`, or more where the graph's robots have more (the same weights on a
+    larger team). A robot without candidates, or with all of them blocked, gets one dummy choice
+    (logit 0 in slot 0): its action is 0, with log-prob 0 and entropy 0.
     """
 
     needs_graph = True
@@ -358,6 +360,8 @@ class EdgeChoiceHead(ActionHead):
         width = table.shape[-1]
         valid = table >= 0
         ids = table.clamp_min(0)
+        if graph.blocked is not None:
+            valid = valid & ~graph.blocked[ids]
         src, dst = graph.edge_index[0, ids], graph.edge_index[1, ids]
         parts = [node_h[src], node_h[dst]]
         if self.edge_dim:

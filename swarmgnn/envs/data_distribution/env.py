@@ -75,7 +75,8 @@ class DataDistributionEnv:
             flocking_source: "buffer" (the velocities the robot's buffer holds) or "neighbours" (the
             true velocities of the robots within `connect_range`: the reference of perfect
             communication). max_speed: m/s. connect_range: m. credit_range: m, or None for the
-            team-shared reward.
+            team-shared reward. candidate_range: m, or None: the teammates robot i may address
+            (`BufferGraphBuilder`).
     """
 
     # Trained policies are evaluated by sampling: the mode of a communication policy is silence.
@@ -100,6 +101,7 @@ class DataDistributionEnv:
         reward: str = "aoi",
         flocking_source: str = "buffer",
         credit_range: float | None = None,
+        candidate_range: float | None = None,
     ) -> None:
         if n_agents < 2:
             raise ValueError("data distribution needs at least 2 robots")
@@ -120,7 +122,7 @@ class DataDistributionEnv:
         self.duration = max_steps * self.dt
         self.action_space = EdgeChoiceActions(n_agents * len(levels))
         self.metric_names = METRICS
-        self.graph_builder = BufferGraphBuilder(levels)
+        self.graph_builder = BufferGraphBuilder(levels, candidate_range)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         b, n = num_envs, n_agents
         self.pos = torch.zeros(b, n, 2, device=self.device)

@@ -9,7 +9,10 @@ robot i (`/ 1000` m, `/ 10` m/s), and the age of i's last attempt to reach j; a 
 - candidate edges entry (i, j) -> robot i, one per power level, in slot order (`slots.py`: j =
   (i + m) mod N for m = 0 .. N - 1, then level): robot i's action picks one of them
   (`EdgeChoiceActions`); its own entry (slot 0) is silence.
-No padding: only the entries that have a parent get a tree edge.
+No padding: only the entries that have a parent get a tree edge. With a `candidate_range`, the
+candidate edges of teammates that robot i's buffer places farther away than it are blocked
+(`GraphBatch.blocked`): they keep their slots, with probability 0. Teammates i has never heard of
+(parent -1, position unknown) stay open, as does silence.
 """
 
 from __future__ import annotations
@@ -33,8 +36,9 @@ class BufferGraphBuilder:
     node_dim = NODE_DIM
     edge_dim = EDGE_DIM
 
-    def __init__(self, power_levels: tuple[float, ...]) -> None:
+    def __init__(self, power_levels: tuple[float, ...], candidate_range: float | None = None) -> None:
         self.power_levels = tuple(float(p) for p in power_levels)
+        self.candidate_range = candidate_range
 
     def __call__(self, obs: Observation) -> GraphBatch:
         buf, pos, vel, time = obs["buffer"], obs["pos"], obs["vel"], obs["time"]
@@ -80,6 +84,14 @@ class BufferGraphBuilder:
         edge_attr[num_tree:, 1] = power.repeat(b * n * n)
         candidate = torch.zeros(num_tree + num_cand, dtype=torch.bool, device=dev)
         candidate[num_tree:] = True
+        blocked = None
+        if self.candidate_range is not None:
+            offset = buf[..., X : X + 2] - pos.unsqueeze(2)  # [B, i, j, 2]: where i believes j is
+            far = offset.square().sum(-1) > self.candidate_range**2
+            heard = buf[..., PARENT] >= 0  # never-heard entries (and the own) have parent -1
+            far_in_slots = (far & heard).gather(2, rotated.expand(b, n, n))
+            blocked = torch.zeros(num_tree + num_cand, dtype=torch.bool, device=dev)
+            blocked[num_tree:] = far_in_slots.unsqueeze(-1).expand(b, n, n, levels).reshape(-1)
         node_type = torch.ones(b, per_env, dtype=torch.long, device=dev)
         node_type[:, :n] = 0
         return GraphBatch(
@@ -91,4 +103,5 @@ class BufferGraphBuilder:
             node_type=node_type.reshape(-1),
             agent_index=robot_id,
             candidate=candidate,
+            blocked=blocked,
         )

@@ -30,6 +30,9 @@ class DataDistributionTask(TaskConfig):
     - `reward`: aoi (age of information) or variance (velocity variance, flocking).
     - `credit_range`: null (the original: every robot gets the team's reward) or metres: robot i's
       reward is the mean of its neighbours' own costs within that range (0: its own buffer's AoI).
+    - `candidate_range`: null (the original: robot i may address every teammate) or metres: robot i
+      may address only the teammates its buffer places within that distance, and those it has never
+      heard of; the others keep their slots, blocked (`GraphBatch.blocked`).
     """
 
     name: ClassVar[str] = "data_distribution"
@@ -53,6 +56,9 @@ class DataDistributionTask(TaskConfig):
     reward: str = setting("aoi", "aoi (age of information) or variance (velocity variance)", choices=REWARDS)
     credit_range: float | None = setting(
         None, "m: each robot's reward is its neighbourhood's mean cost (null: the team's)", ge=0, le=1e9
+    )
+    candidate_range: float | None = setting(
+        None, "m: a robot addresses only teammates its buffer places this near (null: every one)", gt=0, le=1e9
     )
     min_sinr_db: float = setting(1.0, "dB a reception needs (> 0: one sender per receiver)", gt=0, le=60)
     noise_dbm: float = setting(-50.0, "dBm of the receiver noise", ge=-200, le=100)
@@ -108,4 +114,5 @@ class DataDistributionTask(TaskConfig):
             reward=self.reward,
             flocking_source=self.flocking_source,
             credit_range=self.credit_range,
+            candidate_range=self.candidate_range,
         )
