@@ -3,10 +3,11 @@
 glibc's malloc serves every block above 32 MiB (its largest mmap threshold) with a fresh `mmap`
 and returns it with `munmap` when freed. A CNN's minibatch makes such blocks at every layer
 (2,400 images x 8 channels x 32 x 32 floats is 79 MB), so each forward and backward pass faults
-in, and the kernel zeroes, hundreds of MB of new pages: on this 2-core machine PPO on 64 x 64
-images spent 46% of its time in the kernel. `keep_freed_memory` makes malloc take every block
-from its heap and keep what is freed there, so the next pass reuses the same pages: the same run
-took 63 s instead of 121 s. The cost is that the process's resident memory stays at its peak.
+in, and the kernel zeroes, hundreds of MB of new pages. `keep_freed_memory` makes malloc take
+every block from its heap and keep what is freed there, so the next pass reuses the same pages.
+On this 2-core machine 6,400 transitions of CNN MAPPO (configs/ta_cnn_mappo.yaml) took 79 s
+instead of 146 s (62 s of it in the kernel before, 2 s after), with the same metrics. The cost is
+that the process's resident memory stays at its peak.
 """
 
 from __future__ import annotations
