@@ -14,4 +14,4 @@ metric: eval/metric/tasks_completed
 mode: max
 eval:
   episodes: 100
-  checkpoint: best
+  checkpoint: best   # no validation episodes in these trials (the base config has none): best is last.pt
