@@ -6,8 +6,8 @@ and returns it with `munmap` when freed. A CNN's minibatch makes such blocks at 
 in, and the kernel zeroes, hundreds of MB of new pages. `keep_freed_memory` makes malloc take
 every block from its heap and keep what is freed there, so the next pass reuses the same pages.
 On this 2-core machine 6,400 transitions of CNN MAPPO (configs/ta_cnn_mappo.yaml) took 79 s
-instead of 146 s (62 s of it in the kernel before, 2 s after), with the same metrics. The cost is
-that the process's resident memory stays at its peak.
+instead of 146 s with glibc's default (2 s in the kernel instead of 62 s), with the same
+metrics. The cost is that the process's resident memory stays at its peak.
 """
 
 from __future__ import annotations
