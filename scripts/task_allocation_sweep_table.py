@@ -33,6 +33,8 @@ def evaluated(trial: dict) -> dict | None:
 
 def main() -> None:
     root = Path(sys.argv[1])
+    if not (root / "sweep.json").is_file():
+        sys.exit(f"error: {root / 'sweep.json'} does not exist (swarmgnn sweep writes it when the sweep ends)")
     sweep = json.loads((root / "sweep.json").read_text())
     configs: dict[str, dict] = {}
     for trial in sweep["trials"]:
