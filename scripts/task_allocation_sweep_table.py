@@ -14,6 +14,8 @@ import json
 import sys
 from pathlib import Path
 
+from swarmgnn.sweep.evaluation import read_eval
+
 COLUMNS = (
     ("team return", "team_return", "{:.1f}"),
     ("duplicate approaches", "metric/duplicate_approaches", "{:.1f}"),
@@ -23,12 +25,11 @@ TASKS = "metric/tasks_completed"
 
 
 def evaluated(trial: dict) -> dict | None:
-    """The trained policy's evaluation at the trained team size, or None."""
-    path = Path(trial["run_dir"]) / "eval" / "sweep.json"
-    if not path.is_file():
+    """The trained policy's evaluation at the trained team size (the first in the file), or None."""
+    results = read_eval(Path(trial["run_dir"]))
+    if results is None:
         return None
-    sizes = json.loads(path.read_text())["sizes"]
-    return next(iter(sizes.values()))["trained"]
+    return next(iter(results["sizes"].values()))["trained"]
 
 
 def main() -> None:
