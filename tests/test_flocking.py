@@ -333,6 +333,46 @@ def test_sparse_centralized_expert_equals_the_dense_sum_with_the_radius_cutoff()
     torch.testing.assert_close(all_pairs, -dense_potential_sum(pos) - consensus_all(vel))
 
 
+def test_cohesive_expert_is_the_gradient_of_the_spaced_potential_within_the_radius() -> None:
+    pos = _spread_positions(2, 30, seed=12).requires_grad_(True)  # distances 0.4 to 0.8 and beyond
+    vel = torch.randn(2, 30, 2, generator=torch.Generator().manual_seed(12), dtype=torch.float64)
+    state = {
+        "pos": pos.detach(),
+        "vel": vel,
+        "comm_radius": torch.full((2,), 0.8, dtype=torch.float64),
+        "accel_scale": torch.full((2,), 1e9),
+    }
+    r = (pos.unsqueeze(2) - pos.unsqueeze(1)).norm(dim=-1)
+    iu = torch.triu_indices(30, 30, offset=1)
+    pairs = r[:, iu[0], iu[1]]
+    within = pairs < 0.8
+    (grad,) = torch.autograd.grad(potential(pairs[within], spacing=0.7 * 0.8).sum(), pos)
+    expected = -grad - consensus_all(vel)
+    torch.testing.assert_close(CentralizedFlockingExpert(spacing=0.7).act(state) * 1e9, expected)
+    cohesive = EXPERTS.get("flocking_cohesive")(None, 0)  # type: ignore[arg-type]
+    assert cohesive.spacing == 0.7
+
+
+def test_cohesive_expert_attracts_between_its_spacing_and_the_radius() -> None:
+    def pair_at(distance: float) -> dict[str, torch.Tensor]:
+        pos = torch.tensor([[[0.0, 0.0], [distance, 0.0]]], dtype=torch.float64)
+        return {
+            "pos": pos,
+            "vel": torch.zeros(1, 2, 2, dtype=torch.float64),
+            "comm_radius": torch.ones(1),
+            "accel_scale": torch.full((1,), 1e3),
+        }
+
+    cohesive, reference = CentralizedFlockingExpert(spacing=0.7), CentralizedFlockingExpert()
+    assert cohesive.act(pair_at(0.85))[0, 0, 0] > 0 > reference.act(pair_at(0.85))[0, 0, 0]  # toward / away
+    assert cohesive.act(pair_at(0.6))[0, 0, 0] < 0  # repels below the spacing
+    assert cohesive.act(pair_at(1.2))[0, 0, 0] == 0  # nothing beyond the radius
+    with pytest.raises(ConfigError, match="expert.spacing"):
+        CentralizedFlockingExpert(spacing=1.5)
+    with pytest.raises(ConfigError, match="expert.spacing"):
+        CentralizedFlockingExpert(spacing=0.5, cutoff="all_pairs")
+
+
 # --- gym-flock, the reference -----------------------------------------------------------------------------
 
 REFERENCE = np.load(Path(__file__).parent / "data" / "gym_flock_reference.npz")
@@ -448,15 +488,16 @@ def test_compiled_neighbour_sums_give_the_bits_of_the_torch_ones(dtype: torch.dt
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-@pytest.mark.parametrize("name", ["flocking_central", "flocking_local"])
+@pytest.mark.parametrize("name", ["flocking_central", "flocking_local", "flocking_cohesive"])
 def test_experts_given_the_envs_edge_sums_act_as_when_computing_them(name: str, dtype: str) -> None:
     env = make_task("point_flocking", num_envs=3, n_agents=25, seed=0, max_steps=4, levels=2, dtype=dtype)
     expert = EXPERTS.get(name)(env.action_space, 0)
     env.reset(seed=3)
     for _ in range(6):  # through an episode end: the reset environments' sums are fresh too
         state = env.state()
-        assert {"comm_dv_sum", "comm_grad_sum"} <= set(state)
-        fresh = {k: v for k, v in state.items() if k not in ("comm_dv_sum", "comm_grad_sum")}
+        sums = ("comm_dv_sum", "comm_grad_sum", "comm_feature_sum")
+        assert set(sums) <= set(state)
+        fresh = {k: v for k, v in state.items() if k not in sums}
         no_graph = {k: v for k, v in fresh.items() if k != "comm_edges"}
         actions = expert.act(state)
         assert torch.equal(actions, expert.act(fresh)) and torch.equal(actions, expert.act(no_graph))

@@ -58,6 +58,10 @@ EXPERTS.register(
 EXPERTS.register("flocking_central_all_pairs", "flocking_central with the potential over every pair (dense, O(N^2))")(
     _flocking(CentralizedFlockingExpert, cutoff="all_pairs")
 )
+EXPERTS.register(
+    "flocking_cohesive",
+    "flocking_central with the potential's minimum at 0.7 comm_range: attracts between 0.7 r and r (a K-hop teacher)",
+)(_deterministic(partial(CentralizedFlockingExpert, spacing=0.7)))
 EXPERTS.register("flocking_local", "point_flocking: both sums over the neighbours within comm_range (Tanner 2003)")(
     _deterministic(LocalFlockingExpert)
 )

@@ -17,13 +17,21 @@ actions in [-1, 1].
   O(N^2) (`flocking_central_all_pairs`).
 - **local** (`flocking_local`): both sums over the neighbours only (gym-flock's adjacency,
   s < r^2), and the potential cutoff on top.
+- **cohesive** (`flocking_cohesive`, not gym-flock's): the centralized expert with the potential
+  `U_a(r) = a^2/r^2 + log(r^2)`, whose minimum is at `a = spacing * r` instead of 1: within the
+  radius it repels below `a` and attracts between `a` and r. gym-flock's U (a = 1) has its
+  minimum at or beyond r = 1, so within the radius it only repels and nothing holds a robot to
+  its neighbours; the centralized consensus keeps the team together, a policy that sees K hops
+  cannot. The attraction is a function of the summed features (`sum dp/s^2`, `sum dp/s`), so a
+  K-hop policy can learn it (docs/results/flocking_delayed.md, "A cohesive teacher").
 
 The sums run over the env's communication graph (`state["comm_edges"]`, neighbour j -> robot i,
 s < r^2), so both experts cost O(B (N + E)); a cutoff beyond the graph builds its own radius graph.
 They read the env's `state()`: `pos`, `vel` `[B, N, 2]`, `comm_radius`, `accel_scale` `[B]`, and
 when the env provides them `comm_edges` `[2, E]` and the sums over those edges, `comm_dv_sum` and
-`comm_grad_sum` `[B, N, 2]` (the point_flocking env computes them with its observation,
-`envs.flocking.features.neighbour_sums`; without them the experts compute the same sums).
+`comm_grad_sum` `[B, N, 2]` and `comm_feature_sum` `[B, N, 6]` (the point_flocking env computes
+them with its observation, `envs.flocking.features.neighbour_sums`; without them the experts
+compute the same sums).
 """
 
 from __future__ import annotations
@@ -42,9 +50,9 @@ from swarmgnn.graphs.distance import squared_norm
 CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 
 
-def potential(r: Tensor) -> Tensor:
-    """U(r) = 1/r^2 + log(r^2), elementwise."""
-    return 1.0 / r**2 + torch.log(r**2)
+def potential(r: Tensor, spacing: float = 1.0) -> Tensor:
+    """U(r) = a^2/r^2 + log(r^2) with a = `spacing` (its minimum; gym-flock's a = 1), elementwise."""
+    return spacing**2 / r**2 + torch.log(r**2)
 
 
 def consensus_all(vel: Tensor) -> Tensor:
@@ -76,6 +84,16 @@ def _comm_edges(state: dict[str, Tensor]) -> Tensor:
     if edges is None:
         edges = open_radius_edges(state["pos"], float(state["comm_radius"][0]))
     return edges
+
+
+def spaced_grad_sum(state: dict[str, Tensor], spacing: float) -> Tensor:
+    """`sum_j grad U_a` `[B, N, 2]` over the communication graph for `U_a = a^2/r^2 + log(r^2)`,
+    a = `spacing`: `-2 a^2 sum dp/s^2 + 2 sum dp/s`, from the summed local features
+    (`[dvx, dx/s^2, dx/s, dvy, dy/s^2, dy/s]`; the state's `comm_feature_sum` where it has it)."""
+    features = state.get("comm_feature_sum")
+    if features is None:
+        features = neighbour_sums(state["pos"], state["vel"], _comm_edges(state)).features
+    return -2.0 * spacing**2 * features[..., 1::3] + 2.0 * features[..., 2::3]
 
 
 def sqrt_radius_edges(state: dict[str, Tensor]) -> Tensor:
@@ -126,11 +144,30 @@ class _FlockingExpert:
 
 
 class CentralizedFlockingExpert(_FlockingExpert):
-    """Velocity consensus over the whole team; the potential within the radius (or as `cutoff` says)."""
+    """Velocity consensus over the whole team; the potential within the radius (or as `cutoff` says).
+
+    `spacing`: when given, the potential's minimum sits at `spacing` times the communication radius
+    (`U_a`, the cohesive expert; radius cutoff only) instead of at 1."""
+
+    def __init__(
+        self,
+        action_space: ActionSpace | None = None,
+        clip: float | None = None,
+        cutoff: str = "radius",
+        spacing: float | None = None,
+    ) -> None:
+        super().__init__(action_space, clip, cutoff)
+        if spacing is not None and not 0 < spacing <= 1:
+            raise ConfigError("expert.spacing", f"must be in (0, 1] (a share of the radius), got {spacing}")
+        if spacing is not None and cutoff != "radius":
+            raise ConfigError("expert.spacing", f"needs the radius cutoff, not {cutoff!r}")
+        self.spacing = spacing
 
     def acceleration(self, state: dict[str, Tensor]) -> Tensor:
         pos, vel = state["pos"], state["vel"]
-        if self.cutoff == "all_pairs":
+        if self.spacing is not None:
+            grad_sum = spaced_grad_sum(state, self.spacing * float(state["comm_radius"][0]))
+        elif self.cutoff == "all_pairs":
             grad_sum = dense_potential_sum(pos)
         elif self.cutoff == "sqrt_radius":
             grad_sum = grad_sum_within_sqrt_radius(state, sqrt_radius_edges(state))

@@ -123,8 +123,9 @@ class PointFlockingEnv:
         """What the experts need: `pos`, `vel` `[B, N, 2]`; `comm_radius`, `accel_scale` `[B]`;
         `comm_edges` `[2, E]`, the communication graph of the current observation (neighbour j -> robot i);
         and the sums over those edges that the observation was built from (`features.neighbour_sums`),
-        `comm_dv_sum` `[B, N, 2]` (`sum_j (v_i - v_j)`) and `comm_grad_sum` `[B, N, 2]`
-        (`sum_j grad_{p_i} U`, the potential's gradient)."""
+        `comm_dv_sum` `[B, N, 2]` (`sum_j (v_i - v_j)`), `comm_grad_sum` `[B, N, 2]`
+        (`sum_j grad_{p_i} U`, the potential's gradient) and `comm_feature_sum` `[B, N, 6]` (the
+        local features summed over the neighbours)."""
         full = torch.full((self.num_envs,), 1.0, device=self.device, dtype=self.dtype)
         return {
             "pos": self.pos,
@@ -134,6 +135,7 @@ class PointFlockingEnv:
             "comm_edges": self._edges,
             "comm_dv_sum": self._sums.dv,
             "comm_grad_sum": self._sums.grad,
+            "comm_feature_sum": self._sums.features,
         }
 
     def get_state(self) -> dict[str, Any]:
