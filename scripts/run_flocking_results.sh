@@ -4,6 +4,7 @@
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
+#                                                       cohesive cohesive-long-a cohesive-long-b
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -27,6 +28,11 @@
 # trains the velocity levels in the original regime: r = 0.5 with K = 4 and 1 (seeds 0, 1), r = 1.0 with K = 6;
 # `vel-long-more-a` and `-b` (not in the default list either; one per core) add r = 1.0 with K = 3 and 4 and
 # r = 0.5 with K = 2 and 3 (seeds 0, 1).
+# Stage `cohesive` is cost vs K (1..4, seeds 0 and 1, r = 1.0 and 0.5; velocity levels, and plain
+# features at r = 1.0) in the shorter regime with the cohesive teacher (`flocking_cohesive`: the
+# centralized expert with its potential's minimum at 0.7 r), the teacher itself evaluated in every
+# K = 3, seed 0 run; `cohesive-long-a` (K = 3, 4) and `-b` (K = 1, 2; one per core) train it with
+# velocity levels at r = 1.0 in the original regime (seeds 0, 1).
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -225,6 +231,40 @@ figures() {
   $PY scripts/flocking_figures.py table "$RUNS" > docs/results/flocking_delayed_tables.md
 }
 
+COHESIVE=(learner.options.expert=flocking_cohesive)
+
+k_sweep_cohesive() {  # K = 1..4, seeds 0 and 1, the shorter regime with the cohesive teacher: velocity levels at
+  # r = 1.0 and 0.5, plain features at r = 1.0
+  local r k seed run
+  for variant in vel_r1.0 vel_r0.5 plain_r1.0; do
+    r=${variant#*_r}
+    local features=("${VEL[@]}")
+    [ "${variant%%_*}" = plain ] && features=()
+    for k in 1 2 3 4; do
+      for seed in 0 1; do
+        run="$RUNS/coh_${variant%%_*}_k${k}_r$r-seed$seed"
+        train "coh_${variant%%_*}_k${k}_r$r" "$seed" configs/flocking_k3.yaml task.options.levels="$k" \
+          task.comm_range="$r" "${features[@]}" "${COHESIVE[@]}"
+        evaluate "$run"
+        if [ "$k$seed" = 30 ] && [ ! -f "$run/eval/flocking_cohesive.json" ]; then
+          $SG eval "$run" --policy flocking_cohesive --episodes 8 "${EVAL[@]}" --name flocking_cohesive
+        fi
+      done
+    done
+  done
+}
+
+k_sweep_cohesive_long() {  # KS: the cohesive teacher with velocity levels in the original regime, r = 1.0, seeds 0 and 1
+  local k seed
+  for k in "$@"; do
+    for seed in 0 1; do
+      train "corl19x8_coh_vel_k${k}_r1.0" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range=1.0 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "${COHESIVE[@]}"
+      evaluate "$RUNS/corl19x8_coh_vel_k${k}_r1.0-seed$seed"
+    done
+  done
+}
+
 stages=("$@")
 [ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b eval figures)
 for stage in "${stages[@]}"; do
@@ -242,9 +282,12 @@ for stage in "${stages[@]}"; do
     k-sweep-vel-long) k_sweep_vel_long ;;
     vel-long-more-a) k_sweep_vel_long_more 1.0 ;;
     vel-long-more-b) k_sweep_vel_long_more 0.5 ;;
+    cohesive) k_sweep_cohesive ;;
+    cohesive-long-a) k_sweep_cohesive_long 3 4 ;;
+    cohesive-long-b) k_sweep_cohesive_long 1 2 ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b beyond eval figures" >&2; exit 2 ;;
   esac
 done
