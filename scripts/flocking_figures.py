@@ -6,6 +6,7 @@ python scripts/flocking_figures.py table RUNS_DIR               # every evaluati
 python scripts/flocking_figures.py summary RUNS_DIR             # the tables of flocking_delayed.md
 python scripts/flocking_figures.py cost-over-time RUN           # where the trained policy's cost accrues
 python scripts/flocking_figures.py cost-vs-k-vel RUNS_DIR OUT.png  # cost vs K with velocity_feature
+python scripts/flocking_figures.py cost-vs-k-cohesive RUNS_DIR OUT.png  # the same against the cohesive teacher
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ from swarmgnn.experiment.evaluate import expert_policy, load_trained_net, traine
 from swarmgnn.experiment.train import load_run_config  # noqa: E402
 
 EXPERTS = ("flocking_central", "flocking_local")
-LABELS = {"flocking_central": "centralized expert", "flocking_local": "local controller (Tanner)"}
+# The experts of the cost-vs-K tables: the two above and the cohesive teacher, where a sweep evaluated it.
+K_TABLE_EXPERTS = (*EXPERTS, "flocking_cohesive")
+LABELS = {
+    "flocking_central": "centralized expert",
+    "flocking_local": "local controller (Tanner)",
+    "flocking_cohesive": "cohesive teacher (centralized, spacing 0.7 r)",
+}
 
 
 def _eval(path: Path) -> dict:
@@ -58,12 +65,19 @@ SCALINGS = {"density": "start disc sqrt(N/10) (fixed density)", "reference": "st
 
 SHORT_SWEEP = "short_k{k}_r1.0"  # cost vs K at r = 1.0 in the shorter regime (configs/flocking_k3.yaml)
 VEL_SWEEPS = {"1.0": "vel_k{k}_r1.0", "0.5": "vel_k{k}_r0.5"}  # the shorter regime with velocity_feature
+# The same against the cohesive teacher (`flocking_cohesive`); its centralized and local experts are
+# the velocity sweeps' (the same start states), the teacher evaluated in the cohesive runs themselves.
+COHESIVE_SWEEPS = {"1.0": "coh_vel_k{k}_r1.0", "0.5": "coh_vel_k{k}_r0.5"}
+COHESIVE_OTHER_SWEEPS = {
+    "r = 1.0, shorter regime, plain features, cohesive teacher": "coh_plain_k{k}_r1.0",
+    "r = 1.0, original regime (8 side by side), velocity levels, cohesive teacher": "corl19x8_coh_vel_k{k}_r1.0",
+}
 
 
-def k_sweep(runs: Path, radius: str, stem: str | None = None, expert_stem: str | None = None) -> dict[str, list]:
+def k_sweep(runs: Path, radius: str, stem: str | None = None, *expert_stems: str) -> dict[str, list]:
     """Per K: each seed's trained policy (cost, connected share) of the runs `stem` (default: the radius's
-    sweep), and the experts' at the radius (evaluated in the K = 3, seed 0 run of `expert_stem`,
-    default the radius's sweep)."""
+    sweep), and the experts' at the radius, each from the first K = 3, seed 0 run that evaluated it:
+    `stem`'s, then `expert_stems`' (default the radius's sweep)."""
     table: dict[str, list] = {"K": [], "seeds": [], "connected": [], "mean": []}
     stem = stem or SWEEPS[radius]
     for k in (1, 2, 3, 4):
@@ -74,24 +88,27 @@ def k_sweep(runs: Path, radius: str, stem: str | None = None, expert_stem: str |
         table["seeds"].append(costs)
         table["connected"].append([_connected(r, "trained") for r in results])
         table["mean"].append(float(np.mean([c[0] for c in costs])) if costs else float("nan"))
-    base = runs / ((expert_stem or SWEEPS[radius]).format(k=3) + "-seed0") / "eval"
-    for name in EXPERTS:
-        path = base / f"{name}.json"
-        table[name] = [_cost(_eval(path), name), _connected(_eval(path), name)] if path.exists() else None
+    bases = [runs / (s.format(k=3) + "-seed0") / "eval" for s in (stem, *(expert_stems or (SWEEPS[radius],)))]
+    for name in K_TABLE_EXPERTS:
+        path = next((base / f"{name}.json" for base in bases if (base / f"{name}.json").exists()), None)
+        table[name] = [_cost(_eval(path), name), _connected(_eval(path), name)] if path else None
     return table
 
 
-def cost_vs_k_figure(runs: Path, sweeps: dict[str, str], own_experts: bool, path: Path, label: str) -> None:
+def cost_vs_k_figure(
+    runs: Path, sweeps: dict[str, str], expert_sweeps: dict[str, str] | None, path: Path, label: str
+) -> None:
     """Cost vs K per radius (`sweeps`: radius -> run stem): each seed, the mean over seeds, and the
-    experts (evaluated in the stem's own K = 3, seed 0 run with `own_experts`, else the radius's sweep)."""
+    experts (evaluated in the stem's own K = 3, seed 0 run, else in `expert_sweeps`' for the radius,
+    default the radius's sweep)."""
     fig, axes = plt.subplots(1, len(sweeps), figsize=(9, 3.5), dpi=110, sharey=True)
-    colours = {"flocking_central": "tab:green", "flocking_local": "tab:red"}
+    colours = {"flocking_central": "tab:green", "flocking_local": "tab:red", "flocking_cohesive": "tab:purple"}
     for ax, (radius, stem) in zip(axes, sweeps.items(), strict=True):
-        table = k_sweep(runs, radius, stem, expert_stem=stem if own_experts else None)
+        table = k_sweep(runs, radius, stem, (expert_sweeps or SWEEPS)[radius])
         for k, costs in zip(table["K"], table["seeds"], strict=True):
             ax.scatter([k] * len(costs), [c[0] for c in costs], color="tab:blue", s=18, zorder=3)
         ax.plot(table["K"], table["mean"], color="tab:blue", marker="o", label=f"{label}, mean of seeds")
-        for name in EXPERTS:
+        for name in K_TABLE_EXPERTS:
             if table[name] is not None:
                 ax.axhline(table[name][0][0], color=colours[name], linestyle="--", label=LABELS[name])
         ax.set_yscale("log")
@@ -107,7 +124,7 @@ def cost_vs_k_figure(runs: Path, sweeps: dict[str, str], own_experts: bool, path
 
 def plots(runs: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    cost_vs_k_figure(runs, SWEEPS, False, out / "flocking_cost_vs_k.png", "delayed filter (DAgger)")
+    cost_vs_k_figure(runs, SWEEPS, None, out / "flocking_cost_vs_k.png", "delayed filter (DAgger)")
 
     rows = settings_rows(runs)
     if rows:
@@ -192,7 +209,7 @@ def _k_table(table: dict[str, list]) -> list[str]:
         lines.append(
             f"| delayed filter K = {k} | {cells[0]} | {cells[1]} | {_num(mean)} | {ratio} | {ratio_k1} | {shares} |"
         )
-    for name in EXPERTS:
+    for name in K_TABLE_EXPERTS:
         if table[name] is not None:
             (cost, ci), connected = table[name]
             ratio = f"{cost / central[0][0]:.2f}x" if central else ""
@@ -207,8 +224,14 @@ def summary(runs: Path) -> str:
         lines += [f"### r = {radius}", "", *_k_table(k_sweep(runs, radius)), ""]
     lines += ["### r = 1.0, shorter regime", "", *_k_table(k_sweep(runs, "1.0", SHORT_SWEEP)), ""]
     for radius, stem in VEL_SWEEPS.items():
-        table = k_sweep(runs, radius, stem, expert_stem=stem)
+        table = k_sweep(runs, radius, stem, stem)
         lines += [f"### r = {radius}, shorter regime with velocity_feature", "", *_k_table(table), ""]
+    for radius, stem in COHESIVE_SWEEPS.items():
+        table = k_sweep(runs, radius, stem, VEL_SWEEPS[radius])
+        lines += [f"### r = {radius}, shorter regime with velocity_feature, cohesive teacher", "", *_k_table(table), ""]
+    for title, stem in COHESIVE_OTHER_SWEEPS.items():
+        table = k_sweep(runs, "1.0", stem, COHESIVE_SWEEPS["1.0"], VEL_SWEEPS["1.0"])
+        lines += [f"### {title}", "", *_k_table(table), ""]
     lines += [
         "### K = 3, seed 0: one environment (the original) against 8 episodes side by side",
         "",
@@ -423,6 +446,9 @@ def main() -> None:
     v = sub.add_parser("cost-vs-k-vel")
     v.add_argument("runs", type=Path)
     v.add_argument("out", type=Path)
+    h = sub.add_parser("cost-vs-k-cohesive")
+    h.add_argument("runs", type=Path)
+    h.add_argument("out", type=Path)
     c = sub.add_parser("cost-over-time")
     c.add_argument("run", type=Path)
     c.add_argument("--episodes", type=int, default=8)
@@ -436,7 +462,10 @@ def main() -> None:
     elif args.command == "summary":
         print(summary(args.runs))
     elif args.command == "cost-vs-k-vel":
-        cost_vs_k_figure(args.runs, VEL_SWEEPS, True, args.out, "delayed filter + velocity levels (DAgger)")
+        cost_vs_k_figure(args.runs, VEL_SWEEPS, VEL_SWEEPS, args.out, "delayed filter + velocity levels (DAgger)")
+    elif args.command == "cost-vs-k-cohesive":
+        label = "velocity levels, DAgger on the cohesive teacher"
+        cost_vs_k_figure(args.runs, COHESIVE_SWEEPS, VEL_SWEEPS, args.out, label)
     elif args.command == "cost-over-time":
         print(cost_over_time(args.run, args.episodes, args.seed))
     else:
