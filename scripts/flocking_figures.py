@@ -60,6 +60,8 @@ def _connected(results: dict, policy: str, n: int | None = None) -> float:
 # same K = 3 runs in the original regime (one environment) are `corl19_k3_r{radius}-seed0`.
 SWEEPS = {"1.0": "corl19x8_k{k}_r1.0", "0.5": "corl19x8_k{k}_r0.5"}
 TEAM_SIZE_RUN = "corl19x8_k3_r1.0-seed0"
+COHESIVE_TEAM_SIZE_RUN = "coh_vel_k3_r1.0-seed0"  # the cohesive teacher's K = 3 policy, shorter regime
+COHESIVE_SIZE_EXPERTS = ("flocking_central", "flocking_cohesive")
 SCALINGS = {"density": "start disc sqrt(N/10) (fixed density)", "reference": "start disc N^(1/4) (gym-flock's)"}
 
 
@@ -284,30 +286,35 @@ def summary(runs: Path) -> str:
                 f"| {trained[2]:.2f}, {central[2]:.2f}, {local[2]:.2f} |"
             )
         lines.append("")
-    folder = runs / TEAM_SIZE_RUN / "eval"
+    lines += team_size_tables(runs / TEAM_SIZE_RUN / "eval", EXPERTS, "K = 3 policy")
+    lines += team_size_tables(runs / COHESIVE_TEAM_SIZE_RUN / "eval", COHESIVE_SIZE_EXPERTS, "K = 3, cohesive teacher")
+    return "\n".join(lines)
+
+
+def team_size_tables(folder: Path, experts: tuple[str, str], policy_label: str) -> list[str]:
+    """Markdown tables of a policy trained at N = 100 (`trained_sizes_{scaling}.json`) and two experts
+    (`{expert}_sizes_{scaling}.json`) at other team sizes, one per reset scaling evaluated."""
+    lines: list[str] = []
     for scaling, title in SCALINGS.items():
-        paths = {p: folder / f"{p}_sizes_{scaling}.json" for p in ("trained", *EXPERTS)}
+        paths = {p: folder / f"{p}_sizes_{scaling}.json" for p in ("trained", *experts)}
         if not all(path.exists() for path in paths.values()):
             continue
         results = {p: _eval(path) for p, path in paths.items()}
+        first, second = (LABELS[e] for e in experts)
         lines += [
-            f"### Team sizes, {title}",
+            f"### Team sizes, {policy_label}, {title}",
             "",
-            "| N | K = 3 policy (trained at N = 100) | centralized expert | local controller | policy / centralized "
-            "| connected (policy, central, local) |",
+            f"| N | {policy_label} (trained at N = 100) | {first} | {second} | policy / centralized "
+            "| connected (policy, experts) |",
             "|---|---|---|---|---|---|",
         ]
         for n in sorted(int(k) for k in results["trained"]["sizes"]):
             cost = {p: _cost(r, p, n) for p, r in results.items()}
             conn = ", ".join(f"{_connected(r, p, n):.2f}" for p, r in results.items())
-            lines.append(
-                f"| {n:,} | {_num(cost['trained'][0])} ± {_num(cost['trained'][1])} "
-                f"| {_num(cost['flocking_central'][0])} ± {_num(cost['flocking_central'][1])} "
-                f"| {_num(cost['flocking_local'][0])} ± {_num(cost['flocking_local'][1])} "
-                f"| {cost['trained'][0] / cost['flocking_central'][0]:.2f}x | {conn} |"
-            )
+            cells = " | ".join(f"{_num(cost[p][0])} ± {_num(cost[p][1])}" for p in results)
+            lines.append(f"| {n:,} | {cells} | {cost['trained'][0] / cost['flocking_central'][0]:.2f}x | {conn} |")
         lines.append("")
-    return "\n".join(lines)
+    return lines
 
 
 def _row(results: dict, policy: str, n: int | None = None) -> str:

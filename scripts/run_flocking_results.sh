@@ -4,7 +4,7 @@
 #   bash scripts/run_flocking_results.sh [STAGE ...]   stages: k-sweep-a k-sweep-b original others
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
-#                                                       cohesive cohesive-long-a cohesive-long-b
+#                                                       cohesive cohesive-long-a cohesive-long-b cohesive-sizes
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -32,7 +32,9 @@
 # features at r = 1.0) in the shorter regime with the cohesive teacher (`flocking_cohesive`: the
 # centralized expert with its potential's minimum at 0.7 r), the teacher itself evaluated in every
 # K = 3, seed 0 run; `cohesive-long-a` (K = 3, 4) and `-b` (K = 1, 2; one per core) train it with
-# velocity levels at r = 1.0 in the original regime (seeds 0, 1).
+# velocity levels at r = 1.0 in the original regime (seeds 0, 1); `cohesive-sizes` runs its K = 3,
+# seed 0 policy (shorter regime), the centralized expert and the cohesive teacher at 50-1,000 robots
+# under both reset scalings.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -265,6 +267,17 @@ k_sweep_cohesive_long() {  # KS: the cohesive teacher with velocity levels in th
   done
 }
 
+cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
+  local run="$RUNS/coh_vel_k3_r1.0-seed0" scaling
+  for scaling in density reference; do
+    local sizes=(--agents 50,150,500,1000 --episodes 4 "${EVAL[@]}" --set task.options.reset_scaling=$scaling)
+    [ -f "$run/eval/flocking_cohesive_sizes_$scaling.json" ] && continue
+    $SG eval "$run" --policy trained --checkpoint "$run/checkpoints/best.pt" "${sizes[@]}" --name "trained_sizes_$scaling"
+    $SG eval "$run" --policy flocking_central "${sizes[@]}" --name "flocking_central_sizes_$scaling"
+    $SG eval "$run" --policy flocking_cohesive "${sizes[@]}" --name "flocking_cohesive_sizes_$scaling"
+  done
+}
+
 stages=("$@")
 [ ${#stages[@]} -eq 0 ] && stages=(k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b eval figures)
 for stage in "${stages[@]}"; do
@@ -285,9 +298,10 @@ for stage in "${stages[@]}"; do
     cohesive) k_sweep_cohesive ;;
     cohesive-long-a) k_sweep_cohesive_long 3 4 ;;
     cohesive-long-b) k_sweep_cohesive_long 1 2 ;;
+    cohesive-sizes) cohesive_sizes ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes beyond eval figures" >&2; exit 2 ;;
   esac
 done
