@@ -410,12 +410,12 @@ COST_TIMES = (10, 30, 50, 100, 200, 500, 1000)
 
 def cost_over_time(run: Path, episodes: int, seed: int) -> str:
     """A Markdown table: the cost accrued by step t and the cost of step t, mean over `episodes`
-    1000-step episodes from the evaluation starts (`seed`), for the run's best checkpoint and the
-    centralized expert."""
+    1000-step episodes from the evaluation starts (`seed`), for the run's best checkpoint, the
+    centralized expert and the cohesive teacher."""
     config = load_run_config(run)
     rows = ["| policy | " + " | ".join(f"by step {t}" for t in COST_TIMES) + " | cost of step 1000 |"]
     rows.append("|---" * (len(COST_TIMES) + 2) + "|")
-    for name in ("trained", "flocking_central"):
+    for name in ("trained", "flocking_central", "flocking_cohesive"):
         env = build_task(config.task, seed=0, num_envs=episodes, max_steps=COST_TIMES[-1])
         if name == "trained":
             policy = trained_policy(load_trained_net(config, run, env, run / "checkpoints" / "best.pt"))
