@@ -5,6 +5,7 @@
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
 #                                                       cohesive cohesive-long-a cohesive-long-b cohesive-sizes
+#                                                       cohesive-no-floor
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -34,7 +35,8 @@
 # K = 3, seed 0 run; `cohesive-long-a` (K = 3, 4) and `-b` (K = 1, 2; one per core) train it with
 # velocity levels at r = 1.0 in the original regime (seeds 0, 1); `cohesive-sizes` runs its K = 3,
 # seed 0 policy (shorter regime), the centralized expert and the cohesive teacher at 50-1,000 robots
-# under both reset scalings.
+# under both reset scalings. `cohesive-no-floor`: the original regime's K = 3 runs again with beta
+# decaying to 0 (no floor at 0.5), seeds 0 and 1.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -267,6 +269,15 @@ k_sweep_cohesive_long() {  # KS: the cohesive teacher with velocity levels in th
   done
 }
 
+cohesive_no_floor() {  # the original regime (cohesive teacher, velocity levels, K = 3, r = 1.0) with beta's floor at 0
+  local seed
+  for seed in 0 1; do
+    train corl19x8_coh_vel_nofloor_k3_r1.0 "$seed" configs/flocking_corl19.yaml task.options.levels=3 \
+      task.comm_range=1.0 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "${COHESIVE[@]}" learner.options.beta_min=0
+    evaluate "$RUNS/corl19x8_coh_vel_nofloor_k3_r1.0-seed$seed"
+  done
+}
+
 cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
   local run="$RUNS/coh_vel_k3_r1.0-seed0" scaling
   for scaling in density reference; do
@@ -299,9 +310,10 @@ for stage in "${stages[@]}"; do
     cohesive-long-a) k_sweep_cohesive_long 3 4 ;;
     cohesive-long-b) k_sweep_cohesive_long 1 2 ;;
     cohesive-sizes) cohesive_sizes ;;
+    cohesive-no-floor) cohesive_no_floor ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor beyond eval figures" >&2; exit 2 ;;
   esac
 done
