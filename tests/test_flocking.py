@@ -346,7 +346,7 @@ def test_cohesive_expert_is_the_gradient_of_the_spaced_potential_within_the_radi
     iu = torch.triu_indices(30, 30, offset=1)
     pairs = r[:, iu[0], iu[1]]
     within = pairs < 0.8
-    (grad,) = torch.autograd.grad(potential(pairs[within], spacing=0.7 * 0.8).sum(), pos)
+    (grad,) = torch.autograd.grad(potential(pairs[within], minimum=0.7 * 0.8).sum(), pos)
     expected = -grad - consensus_all(vel)
     torch.testing.assert_close(CentralizedFlockingExpert(spacing=0.7).act(state) * 1e9, expected)
     cohesive = EXPERTS.get("flocking_cohesive")(None, 0)  # type: ignore[arg-type]

@@ -20,10 +20,12 @@ actions in [-1, 1].
 - **cohesive** (`flocking_cohesive`, not gym-flock's): the centralized expert with the potential
   `U_a(r) = a^2/r^2 + log(r^2)`, whose minimum is at `a = spacing * r` instead of 1: within the
   radius it repels below `a` and attracts between `a` and r. gym-flock's U (a = 1) has its
-  minimum at or beyond r = 1, so within the radius it only repels and nothing holds a robot to
-  its neighbours; the centralized consensus keeps the team together, a policy that sees K hops
-  cannot. The attraction is a function of the summed features (`sum dp/s^2`, `sum dp/s`), so a
-  K-hop policy can learn it (docs/results/flocking_delayed.md, "A cohesive teacher").
+  minimum at or beyond r = 1, so within the radius it only repels: it spreads every
+  neighbourhood out toward distance 1, and the velocity variance pays for that spreading while
+  the velocities align. With a < r the flock settles denser and the cost is lower, for the
+  expert and for the K-hop policies that imitate it; its gradient is a linear function of the
+  summed features (`sum dp/s^2`, `sum dp/s`) every robot observes
+  (docs/results/flocking_delayed.md, "A cohesive teacher").
 
 The sums run over the env's communication graph (`state["comm_edges"]`, neighbour j -> robot i,
 s < r^2), so both experts cost O(B (N + E)); a cutoff beyond the graph builds its own radius graph.
@@ -50,9 +52,9 @@ from swarmgnn.graphs.distance import squared_norm
 CUTOFFS = ("radius", "sqrt_radius", "all_pairs")
 
 
-def potential(r: Tensor, spacing: float = 1.0) -> Tensor:
-    """U(r) = a^2/r^2 + log(r^2) with a = `spacing` (its minimum; gym-flock's a = 1), elementwise."""
-    return spacing**2 / r**2 + torch.log(r**2)
+def potential(r: Tensor, minimum: float = 1.0) -> Tensor:
+    """U(r) = a^2/r^2 + log(r^2) with a = `minimum`, where U is least (gym-flock's a = 1), elementwise."""
+    return minimum**2 / r**2 + torch.log(r**2)
 
 
 def consensus_all(vel: Tensor) -> Tensor:
@@ -86,14 +88,14 @@ def _comm_edges(state: dict[str, Tensor]) -> Tensor:
     return edges
 
 
-def spaced_grad_sum(state: dict[str, Tensor], spacing: float) -> Tensor:
+def spaced_grad_sum(state: dict[str, Tensor], minimum: float) -> Tensor:
     """`sum_j grad U_a` `[B, N, 2]` over the communication graph for `U_a = a^2/r^2 + log(r^2)`,
-    a = `spacing`: `-2 a^2 sum dp/s^2 + 2 sum dp/s`, from the summed local features
+    a = `minimum`: `-2 a^2 sum dp/s^2 + 2 sum dp/s`, from the summed local features
     (`[dvx, dx/s^2, dx/s, dvy, dy/s^2, dy/s]`; the state's `comm_feature_sum` where it has it)."""
     features = state.get("comm_feature_sum")
     if features is None:
         features = neighbour_sums(state["pos"], state["vel"], _comm_edges(state)).features
-    return -2.0 * spacing**2 * features[..., 1::3] + 2.0 * features[..., 2::3]
+    return -2.0 * minimum**2 * features[..., 1::3] + 2.0 * features[..., 2::3]
 
 
 def sqrt_radius_edges(state: dict[str, Tensor]) -> Tensor:
