@@ -5,7 +5,7 @@
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
 #                                                       cohesive cohesive-long-a cohesive-long-b cohesive-sizes
-#                                                       cohesive-no-floor
+#                                                       cohesive-no-floor vel-long-no-floor
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -36,7 +36,8 @@
 # velocity levels at r = 1.0 in the original regime (seeds 0, 1); `cohesive-sizes` runs its K = 3,
 # seed 0 policy (shorter regime), the centralized expert and the cohesive teacher at 50-1,000 robots
 # under both reset scalings. `cohesive-no-floor`: the original regime's K = 3 runs again with beta
-# decaying to 0 (no floor at 0.5), seeds 0 and 1.
+# decaying to 0 (no floor at 0.5), seeds 0 and 1; `vel-long-no-floor` the same for gym-flock's expert
+# with velocity levels at r = 0.5, K = 1 and 4.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -278,6 +279,17 @@ cohesive_no_floor() {  # the original regime (cohesive teacher, velocity levels,
   done
 }
 
+vel_long_no_floor() {  # the original regime with velocity levels at r = 0.5, K = 4 and 1, beta's floor at 0
+  local k seed
+  for k in 4 1; do
+    for seed in 0 1; do
+      train "corl19x8_vel_nofloor_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" learner.options.beta_min=0
+      evaluate "$RUNS/corl19x8_vel_nofloor_k${k}_r0.5-seed$seed"
+    done
+  done
+}
+
 cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
   local run="$RUNS/coh_vel_k3_r1.0-seed0" scaling
   for scaling in density reference; do
@@ -311,9 +323,10 @@ for stage in "${stages[@]}"; do
     cohesive-long-b) k_sweep_cohesive_long 1 2 ;;
     cohesive-sizes) cohesive_sizes ;;
     cohesive-no-floor) cohesive_no_floor ;;
+    vel-long-no-floor) vel_long_no_floor ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor vel-long-no-floor beyond eval figures" >&2; exit 2 ;;
   esac
 done
