@@ -143,14 +143,21 @@ k_sweep_vel() {  # K = 1..4, seeds 0 and 1, r = 1.0 and 0.5, the shorter regime 
   done
 }
 
-k_sweep_vel_long() {  # the velocity levels in the original regime: r = 0.5, K = 4 and 1, seeds 0 and 1; r = 1.0, K = 6, seed 0
-  for k in 4 1; do
+long_vel_runs() {  # TAG RADIUS "KS" [overrides...]: the original regime (8 episodes side by side) with velocity
+  # levels at RADIUS, each K of KS, seeds 0 and 1, each run evaluated; runs corl19x8_TAG_k{K}_r{RADIUS}-seed{S}
+  local tag=$1 r=$2 ks=$3 k seed
+  shift 3
+  for k in $ks; do
     for seed in 0 1; do
-      train "corl19x8_vel_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
-        task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
-      evaluate "$RUNS/corl19x8_vel_k${k}_r0.5-seed$seed"
+      train "corl19x8_${tag}_k${k}_r$r" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range="$r" "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "$@"
+      evaluate "$RUNS/corl19x8_${tag}_k${k}_r$r-seed$seed"
     done
   done
+}
+
+k_sweep_vel_long() {  # the velocity levels in the original regime: r = 0.5, K = 4 and 1, seeds 0 and 1; r = 1.0, K = 6, seed 0
+  long_vel_runs vel 0.5 "4 1"
   train corl19x8_vel_k6_r1.0 0 configs/flocking_corl19.yaml task.options.levels=6 task.comm_range=1.0 \
     "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
   evaluate "$RUNS/corl19x8_vel_k6_r1.0-seed0"
@@ -160,13 +167,7 @@ k_sweep_vel_long_more() {  # RADIUS: the rest of cost vs K with velocity levels 
   # (r = 0.5: K = 2 and 3 beside k-sweep-vel-long's 1 and 4; r = 1.0: K = 3 and 4 beside its 6)
   local r=$1 ks="3 4"
   [ "$r" = 0.5 ] && ks="2 3"
-  for k in $ks; do
-    for seed in 0 1; do
-      train "corl19x8_vel_k${k}_r$r" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
-        task.comm_range="$r" "${SIDE_BY_SIDE[@]}" "${VEL[@]}"
-      evaluate "$RUNS/corl19x8_vel_k${k}_r$r-seed$seed"
-    done
-  done
+  long_vel_runs vel "$r" "$ks"
 }
 
 PPO_BIGGER=(learner.options.lr=3e-4 learner.options.clip=0.2 learner.options.gamma=0.995
@@ -260,34 +261,15 @@ k_sweep_cohesive() {  # K = 1..4, seeds 0 and 1, the shorter regime with the coh
 }
 
 k_sweep_cohesive_long() {  # KS: the cohesive teacher with velocity levels in the original regime, r = 1.0, seeds 0 and 1
-  local k seed
-  for k in "$@"; do
-    for seed in 0 1; do
-      train "corl19x8_coh_vel_k${k}_r1.0" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
-        task.comm_range=1.0 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "${COHESIVE[@]}"
-      evaluate "$RUNS/corl19x8_coh_vel_k${k}_r1.0-seed$seed"
-    done
-  done
+  long_vel_runs coh_vel 1.0 "$*" "${COHESIVE[@]}"
 }
 
 cohesive_no_floor() {  # the original regime (cohesive teacher, velocity levels, K = 3, r = 1.0) with beta's floor at 0
-  local seed
-  for seed in 0 1; do
-    train corl19x8_coh_vel_nofloor_k3_r1.0 "$seed" configs/flocking_corl19.yaml task.options.levels=3 \
-      task.comm_range=1.0 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "${COHESIVE[@]}" learner.options.beta_min=0
-    evaluate "$RUNS/corl19x8_coh_vel_nofloor_k3_r1.0-seed$seed"
-  done
+  long_vel_runs coh_vel_nofloor 1.0 3 "${COHESIVE[@]}" learner.options.beta_min=0
 }
 
 vel_long_no_floor() {  # the original regime with velocity levels at r = 0.5, K = 4 and 1, beta's floor at 0
-  local k seed
-  for k in 4 1; do
-    for seed in 0 1; do
-      train "corl19x8_vel_nofloor_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
-        task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" learner.options.beta_min=0
-      evaluate "$RUNS/corl19x8_vel_nofloor_k${k}_r0.5-seed$seed"
-    done
-  done
+  long_vel_runs vel_nofloor 0.5 "4 1" learner.options.beta_min=0
 }
 
 cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
