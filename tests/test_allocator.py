@@ -9,7 +9,8 @@ import pytest
 
 # Makes and frees two 96 MB tensors 12 times and prints the minor page faults of the last 4
 # passes: about 49,000 per pass when each block is a fresh mmap; near 0 once the heap holds freed
-# blocks that fit (its first few passes grow the heap).
+# blocks that fit. Where small allocations land between the blocks, the heap may still grow by one
+# block (24,576 pages) in those passes: about one run in three here.
 PROBE = """
 import resource, sys, torch
 from swarmgnn.experiment.allocator import keep_freed_memory
@@ -38,7 +39,7 @@ def test_freed_large_blocks_are_reused() -> None:
     _, default = probe("default")
     assert applied == "True"
     assert default > 4 * 40_000  # each pass faulted in its 49,000 pages
-    assert kept < 2_000
+    assert kept < default / 4  # at most one of the 8 blocks faulted in again
 
 
 def test_keep_freed_memory_is_idempotent() -> None:
