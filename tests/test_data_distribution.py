@@ -33,6 +33,7 @@ from swarmgnn.envs.data_distribution.slots import slot_of_target, target_of_slot
 from swarmgnn.envs.registry import make_task, task_spec
 from swarmgnn.experts import EXPERTS
 from swarmgnn.experts.communication import (
+    BestResponseExpert,
     MSTExpert,
     RandomFloodingExpert,
     RoundRobinExpert,
@@ -42,6 +43,7 @@ from swarmgnn.experts.communication import (
 )
 
 RADIO = Radio()
+RADIO_CONSTANTS = (RADIO.noise_mw, RADIO.threshold)
 
 
 # --- helpers ---------------------------------------------------------------------------------
@@ -142,21 +144,21 @@ def test_sinr_of_three_robots_against_a_hand_computation():
 
 @pytest.mark.parametrize(("distance", "passes"), [(240.0, True), (249.0, True), (251.0, False), (260.0, False)])
 def test_full_power_range_alone(distance, passes):
-    phase = transmit(RADIO.gain(pos_of([(0.0, 0.0), (distance, 0.0)])), full_power(2), targets(1, -1), RADIO)
+    phase = transmit(RADIO.gain(pos_of([(0.0, 0.0), (distance, 0.0)])), full_power(2), targets(1, -1), *RADIO_CONSTANTS)
     assert bool(phase.delivered[0, 0]) is passes
     assert int(phase.sender[0, 1]) == (0 if passes else -1)
     # Four times the power doubles the range (exponent 2).
     far = RADIO.gain(pos_of([(0.0, 0.0), (2 * distance, 0.0)]))
-    phase = transmit(far, 4 * full_power(2), targets(1, -1), RADIO)
+    phase = transmit(far, 4 * full_power(2), targets(1, -1), *RADIO_CONSTANTS)
     assert bool(phase.delivered[0, 0]) is passes
 
 
 def test_collision_at_a_receiver():
     gain = RADIO.gain(pos_of([(-100.0, 0.0), (0.0, 0.0), (100.0, 0.0)]))
-    both = transmit(gain, full_power(3), targets(1, -1, 1), RADIO)
+    both = transmit(gain, full_power(3), targets(1, -1, 1), *RADIO_CONSTANTS)
     assert not bool(both.delivered.any())
     assert both.sender.tolist() == [[-1, -1, -1]] and not bool(both.direct.any())
-    one = transmit(gain, full_power(3), targets(1, -1, -1), RADIO)
+    one = transmit(gain, full_power(3), targets(1, -1, -1), *RADIO_CONSTANTS)
     assert one.delivered.tolist() == [[True, False, False]]
     assert int(one.sender[0, 1]) == 0 and bool(one.direct[0, 1])
     # Robot 2 overhears robot 0 at 200 m now that it is silent.
@@ -167,14 +169,14 @@ def test_eavesdropping():
     # 0 -> 1 at 100 m; robot 2 is 100 m from robot 0; robot 3 is far away.
     xy = [(0.0, 0.0), (100.0, 0.0), (-100.0, 0.0), (-2000.0, 0.0)]
     gain = RADIO.gain(pos_of(xy))
-    phase = transmit(gain, full_power(4), targets(1, -1, -1, -1), RADIO)
+    phase = transmit(gain, full_power(4), targets(1, -1, -1, -1), *RADIO_CONSTANTS)
     assert phase.sender.tolist() == [[-1, 0, 0, -1]]
     assert phase.direct.tolist() == [[False, True, False, False]]
-    deaf = transmit(gain, full_power(4), targets(1, -1, -1, -1), RADIO, eavesdropping=False)
+    deaf = transmit(gain, full_power(4), targets(1, -1, -1, -1), *RADIO_CONSTANTS, eavesdropping=False)
     assert deaf.sender.tolist() == [[-1, 0, -1, -1]]
     # Robot 2 transmits (to the far robot 3, which it does not reach): robot 0's signal still
     # passes the SINR test at robot 2, but a transmitting robot does not eavesdrop.
-    busy = transmit(gain, full_power(4), targets(1, -1, 3, -1), RADIO)
+    busy = transmit(gain, full_power(4), targets(1, -1, 3, -1), *RADIO_CONSTANTS)
     ok = reaches(gain, full_power(4) * torch.tensor([[1.0, 0.0, 1.0, 0.0]], dtype=torch.float64), 1e-5, 10**0.1)
     assert bool(ok[0, 0, 2]) and bool(ok[0, 0, 1])
     assert busy.sender.tolist() == [[-1, 0, -1, -1]]
@@ -184,8 +186,10 @@ def test_eavesdropping():
 def test_half_duplex_addressee_that_transmits_hears_nothing():
     gain = RADIO.gain(pos_of([(0.0, 0.0), (100.0, 0.0), (-2000.0, 0.0)]))
     # 0 -> 1 while 1 -> 2 (out of range): full duplex 1 still receives; half duplex it does not.
-    assert transmit(gain, full_power(3), targets(1, 2, -1), RADIO).delivered.tolist() == [[True, False, False]]
-    half = transmit(gain, full_power(3), targets(1, 2, -1), RADIO, half_duplex=True)
+    assert transmit(gain, full_power(3), targets(1, 2, -1), *RADIO_CONSTANTS).delivered.tolist() == [
+        [True, False, False]
+    ]
+    half = transmit(gain, full_power(3), targets(1, 2, -1), *RADIO_CONSTANTS, half_duplex=True)
     assert not bool(half.delivered.any()) and int(half.sender[0, 1]) == -1
 
 
@@ -498,6 +502,60 @@ def test_scheduler_beats_mst_on_age_of_information():
             result = env.step(expert.act(env.state()))
         aoi[name] = float(result.info["metric/aoi"].mean())
     assert aoi["aoi_scheduler"] < 0.7 * aoi["mst"], aoi
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"protocol": "push"}, {"half_duplex": True}, {"eavesdropping": False}, {"power_levels": (0.5, 1.0)}],
+    ids=["two_way", "push", "half_duplex", "no_eavesdropping", "power_levels"],
+)
+def test_best_response_replays_each_candidate_exactly_as_the_env_steps(options):
+    n, levels = 9, len(options.get("power_levels", (1.0,)))
+    env = DataDistributionEnv(num_envs=3, n_agents=n, seed=1, **options)
+    env.reset(seed=1)
+    actions = torch.Generator().manual_seed(2)
+    for _ in range(6):
+        env.step(torch.randint(0, n * levels, (3, n), generator=actions))
+    team = torch.randint(0, n * levels, (3, n), generator=actions)
+    expert = BestResponseExpert(env.action_space)
+    totals, candidates = expert.stamps_after(env.state(), team)
+    assert bool((candidates[..., 0] == -1).all()) and candidates.shape[2] > 2
+    saved = env.get_state()
+    stepped = torch.zeros_like(totals)
+    for i in range(n):  # robot i on each candidate, the others on the team's slots, stepped by the env
+        for m in range(candidates.shape[2]):
+            env.set_state(saved)
+            played = team.clone()
+            played[:, i] = slot_of_target(candidates[:, :, m], levels, levels - 1)[:, i]
+            env.step(played)
+            stepped[:, i, m] = env.buffer[..., TIMESTAMP].double().sum(dim=(1, 2))
+    env.set_state(saved)
+    assert torch.equal(totals, stepped)
+    best = candidates.gather(2, totals.argmax(dim=2, keepdim=True)).squeeze(2)
+    assert torch.equal(expert.respond(env.state(), team), slot_of_target(best, levels, levels - 1))
+
+
+def test_best_response_candidates_are_silence_and_the_teammates_in_range():
+    pos = torch.tensor([[[0.0, 0.0], [200.0, 0.0], [400.0, 0.0], [0.0, 240.0]]])
+    env = DataDistributionEnv(num_envs=1, n_agents=4, seed=0)
+    env.set_state({**env.get_state(), "pos": pos, "buffer": empty_buffers(pos, torch.zeros_like(pos))})
+    candidates = BestResponseExpert(env.action_space).candidates(env.state())[0]
+    assert candidates.tolist() == [[-1, 1, 3], [-1, 0, 2], [-1, 1, -1], [-1, 0, -1]]
+
+
+def test_best_response_on_a_pair_within_range():
+    pos = torch.tensor([[[0.0, 0.0], [200.0, 0.0]]])
+    caller = torch.tensor([[0, 1]])  # robot 1 addresses robot 0
+    answers = {}
+    for half_duplex in (False, True):
+        env = DataDistributionEnv(num_envs=1, n_agents=2, seed=0, half_duplex=half_duplex)
+        env.set_state({**env.get_state(), "pos": pos, "buffer": empty_buffers(pos, torch.zeros_like(pos))})
+        expert = BestResponseExpert(env.action_space)
+        assert expert.act(env.state()).tolist() == [[1, 1]]  # alone on the air, each robot should talk
+        answers[half_duplex] = expert.respond(env.state(), caller)[0, 0].item()
+    # Full duplex: robot 0 calling back as well gets robot 1's answer, half a step fresher than its
+    # request. Half duplex: two robots that both send hear nothing, so robot 0 should listen.
+    assert answers == {False: 1, True: 0}
 
 
 def test_slots_round_trip():

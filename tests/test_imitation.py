@@ -268,6 +268,40 @@ def test_dagger_labels_come_from_the_expert_while_the_learner_acts() -> None:
     assert not all(bool((a == 8).all()) for a in taken)
 
 
+class EchoingExpert(ConstantExpert):
+    """A responding expert: its label is the team's action it was shown, plus one (recognizable)."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+        self.shown: list[Tensor] = []
+
+    def respond(self, state: dict[str, Tensor], actions: Tensor) -> Tensor:
+        self.shown.append(actions.clone())
+        return (actions + 1) % 9
+
+
+def test_a_responding_expert_labels_the_learners_own_actions() -> None:
+    torch.manual_seed(0)
+    env = small_t1(num_envs=4, max_steps=6)
+    config = DAggerConfig(beta_start=0.0, beta_decay=1.0, beta_min=0.0, updates_per_round=0, buffer_size=1000)
+    expert = EchoingExpert()
+    dagger = DAgger(env, policy_for(env), config, expert=expert)
+    taken: list[Tensor] = []
+    step = env.step
+
+    def recording_step(actions: Tensor):
+        taken.append(actions.clone())
+        return step(actions)
+
+    env.step = recording_step  # type: ignore[method-assign]
+    dagger.start(0)
+    for _ in range(5):
+        dagger.iterate()
+    labels = dagger.buffer.storage["actions"][:20].view(5, 4, -1)
+    assert all(torch.equal(a, s) for a, s in zip(taken, expert.shown, strict=True))  # shown what the team played
+    assert all(torch.equal(label, (a + 1) % 9) for label, a in zip(labels, taken, strict=True))
+
+
 def test_dagger_mixture_per_robot_and_per_env() -> None:
     env = small_t1(num_envs=64, n_agents=4, max_steps=6)
     dagger = DAgger(env, policy_for(env), DAggerConfig(mixture="robot"), expert=ConstantExpert(8))

@@ -26,7 +26,7 @@ from swarmgnn.algos.dataset import ExpertDataset, LabelBuffer, TeamSizeBuffers, 
 from swarmgnn.algos.optim import MAX_COUNT, OPTIMIZER_NAMES, make_optimizer
 from swarmgnn.core.components import LearnerConfig
 from swarmgnn.core.config import parse_config, setting
-from swarmgnn.core.env import Expert, Observation, StepResult, TeamEnv
+from swarmgnn.core.env import Expert, Observation, RespondingExpert, StepResult, TeamEnv
 from swarmgnn.core.errors import ConfigError
 from swarmgnn.core.graph import GraphBatch
 from swarmgnn.core.learner import IterationStats, Learner, tensors_to
@@ -317,7 +317,9 @@ class DAggerConfig(LearnerConfig):
     - beta = `max(beta_min, beta_start * beta_decay ** rounds)`: 1 -> 0.5 by x0.993 per round
       in the paper (`beta_decay: 0.993`, `beta_min: 0.5`).
     - Every visited state is labelled with the expert's action and aggregated into a FIFO
-      buffer of `buffer_size` single-environment states (10k in the paper).
+      buffer of `buffer_size` single-environment states (10k in the paper). An expert that
+      answers the team (`RespondingExpert`) labels each robot with its best action against the
+      learner's own actions in that state (the same actions the mixture's learner plays).
     - A round is `round_steps` batched env steps (0: one episode, `max_steps` steps, of all B
       environments); after each, `updates_per_round` gradient steps on minibatches of
       `batch_size` (200 Adam steps of batch 20 at lr 5e-5 in the paper).
@@ -377,14 +379,18 @@ class DAgger(_Imitation):
         cfg = self.config
         return beta_schedule(self.rounds, cfg.beta_start, cfg.beta_decay, cfg.beta_min)
 
-    def mixture_actions(self, obs: Observation, expert_actions: Tensor, beta: float) -> Tensor:
-        """The expert's action with probability beta per environment or per robot, else the learner's."""
+    def mixture_actions(
+        self, obs: Observation, expert_actions: Tensor, beta: float, learner: Tensor | None = None
+    ) -> Tensor:
+        """The expert's action with probability beta per environment or per robot, else the learner's
+        (`learner`, or the policy's actions on `obs`)."""
         b, n = expert_actions.shape[:2]
         shape = (b, 1) if self.config.mixture == "env" else (b, n)
         use_expert = (torch.rand(shape, generator=self.generator) < beta).to(expert_actions.device).expand(b, n)
         if beta >= 1.0:
             return expert_actions
-        learner = self.policy_actions(obs)
+        if learner is None:
+            learner = self.policy_actions(obs)
         while use_expert.dim() < expert_actions.dim():
             use_expert = use_expert.unsqueeze(-1)
         return torch.where(use_expert, expert_actions, learner.to(expert_actions.dtype))
@@ -395,9 +401,14 @@ class DAgger(_Imitation):
         if self.obs is None:
             raise RuntimeError("call start(seed) first")
         beta = self.beta
+        learner = None
         with torch.no_grad():
-            labels = self.expert.act(self.env.state())
-        actions = self.mixture_actions(self.obs, labels, beta)
+            if isinstance(self.expert, RespondingExpert):  # labels that answer the learner's own team
+                learner = self.policy_actions(self.obs)
+                labels = self.expert.respond(self.env.state(), learner)
+            else:
+                labels = self.expert.act(self.env.state())
+        actions = self.mixture_actions(self.obs, labels, beta, learner)
         self.buffer.add(self.obs, labels)
         self.expert_labels += self.env.num_envs
         result = self.env.step(actions)

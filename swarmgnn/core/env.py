@@ -102,3 +102,12 @@ class Expert(Protocol):
     `[B, N, A]` (continuous, multi-discrete), in the env's action space."""
 
     def act(self, state: dict[str, Tensor]) -> Tensor: ...
+
+
+@runtime_checkable
+class RespondingExpert(Expert, Protocol):
+    """An expert whose labels answer what the team does: `respond(state, actions)` gives each robot
+    its best action when its teammates play `actions` (same shape as `act`'s). DAgger asks it about
+    the learner's own actions."""
+
+    def respond(self, state: dict[str, Tensor], actions: Tensor) -> Tensor: ...

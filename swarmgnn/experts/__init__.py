@@ -18,7 +18,13 @@ from swarmgnn.experts.baselines import (
     ObstacleAvoidingExpert,
     RandomExpert,
 )
-from swarmgnn.experts.communication import MSTExpert, RandomFloodingExpert, RoundRobinExpert, SchedulerExpert
+from swarmgnn.experts.communication import (
+    BestResponseExpert,
+    MSTExpert,
+    RandomFloodingExpert,
+    RoundRobinExpert,
+    SchedulerExpert,
+)
 from swarmgnn.experts.coverage import GreedyCoverageExpert, RandomCandidateExpert, greedy
 from swarmgnn.experts.flocking import CentralizedFlockingExpert, LocalFlockingExpert
 from swarmgnn.experts.potential_field import PotentialFieldExpert
@@ -115,6 +121,10 @@ EXPERTS.register(
     "data_distribution: centralized, sees every buffer: the two-way exchanges of most AoI removed that all pass SINR",
 )(_deterministic(SchedulerExpert))
 EXPERTS.register(
+    "aoi_best_response",
+    "data_distribution: each robot's one-step best answer, by the team's AoI, to its teammates' actions (DAgger)",
+)(_deterministic(BestResponseExpert))
+EXPERTS.register(
     "velocity_scheduler",
     "data_distribution: the centralized scheduler by velocity disagreement settled (flocking on relayed velocities)",
 )(_deterministic(partial(SchedulerExpert, score="velocity")))
@@ -124,6 +134,7 @@ EXPERTS.register("vrp", "coverage: the default VRP expert, vrp_pyvrp (it covers 
 
 __all__ = [
     "AssignmentExpert",
+    "BestResponseExpert",
     "CentralizedFlockingExpert",
     "EXPERTS",
     "ExpertFactory",

@@ -108,6 +108,7 @@ class DataDistributionEnv:
         self.device = torch.device(device)
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.radio = radio or Radio()
+        self._radio_constants = (self.radio.noise_mw, self.radio.threshold)
         levels = tuple(power_levels) if power_levels else (float(power),)
         self.power_levels = levels
         self._level_fractions = torch.tensor(levels, device=self.device)
@@ -159,8 +160,9 @@ class DataDistributionEnv:
     def state(self) -> dict[str, Tensor]:
         """What the baselines see: `pos`, `vel` `[B, N, 2]`, `buffer [B, N, N, 7]`, `time [B]`, `step [B]`,
         `power_levels [L]` (fractions), `half_side` `[B]` (the square's half side, m), and the radio
-        for the centralized scheduler: `gain [B, N, N]` (float64), `level_mw [L]` (float64),
-        `noise_mw` and `sinr_threshold` (0-d, float64: N0 in mW and the linear gamma)."""
+        for the centralized experts: `gain [B, N, N]` (float64), `level_mw [L]` (float64),
+        `noise_mw` and `sinr_threshold` (0-d, float64: N0 in mW and the linear gamma), and the
+        protocol: `two_way`, `eavesdropping`, `half_duplex` (0-d bool)."""
         return {
             "pos": self.pos,
             "vel": self.vel,
@@ -173,6 +175,9 @@ class DataDistributionEnv:
             "level_mw": self._level_mw,
             "noise_mw": torch.tensor(self.radio.noise_mw, dtype=torch.float64),
             "sinr_threshold": torch.tensor(self.radio.threshold, dtype=torch.float64),
+            "two_way": torch.tensor(self.protocol == "two_way"),
+            "eavesdropping": torch.tensor(self.eavesdropping),
+            "half_duplex": torch.tensor(self.half_duplex),
         }
 
     def get_state(self) -> dict[str, Any]:
@@ -293,14 +298,16 @@ class DataDistributionEnv:
         envs = torch.arange(b, device=self.device).unsqueeze(1)
         addressee = torch.where(target >= 0, target, torch.arange(n, device=self.device))
         self.buffer[envs, torch.arange(n, device=self.device), addressee, LAST_CONTACT] = self.time.unsqueeze(1)
-        push = transmit(self.gain, power, target, self.radio, self.eavesdropping, self.half_duplex)
+        push = transmit(self.gain, power, target, *self._radio_constants, self.eavesdropping, self.half_duplex)
         self.buffer = merge(self.buffer, push.sender)
         phases = [push]
         if self.protocol == "two_way":
             answer_to = torch.where(push.direct, push.sender, -1)
             answer_power = power.gather(1, push.sender.clamp_min(0))
             self._tick()
-            reply = transmit(self.gain, answer_power, answer_to, self.radio, self.eavesdropping, self.half_duplex)
+            reply = transmit(
+                self.gain, answer_power, answer_to, *self._radio_constants, self.eavesdropping, self.half_duplex
+            )
             self.buffer = merge(self.buffer, reply.sender)
             phases.append(reply)
         self.last_target, self.last_phases = target, phases

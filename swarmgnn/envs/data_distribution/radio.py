@@ -67,23 +67,24 @@ def signal_share(threshold: float) -> float:
 
 
 def reaches(gain: Tensor, power_mw: Tensor, noise_mw: float, threshold: float) -> Tensor:
-    """`[B, N, N]` bool: robot i's signal passes the SINR test at robot j (`[b, i, j]`).
+    """`[..., N, N]` bool: robot i's signal passes the SINR test at robot j (`[..., i, j]`).
 
     `s_ij >= gamma (N0 + T_j - s_ij)` with `T_j` all the power j hears is tested as
     `s_ij >= gamma / (1 + gamma) (N0 + T_j)`: the same inequality, one comparison against a
     per-receiver bound instead of a subtraction per pair.
 
     Args:
-        gain: `[B, N, N]` channel gains, diagonal 0. power_mw: `[B, N]` transmit power, 0 for silent robots.
+        gain: `[..., N, N]` channel gains, diagonal 0 (broadcast against `power_mw`'s leading dims).
+        power_mw: `[..., N]` transmit power, 0 for silent robots.
     """
-    signal = gain * power_mw.double().unsqueeze(-1)  # [B, i, j]: i's power received at j
-    bound = signal_share(threshold) * (noise_mw + signal.sum(dim=1, keepdim=True))  # [B, 1, j]
+    signal = gain * power_mw.double().unsqueeze(-1)  # [..., i, j]: i's power received at j
+    bound = signal_share(threshold) * (noise_mw + signal.sum(dim=-2, keepdim=True))  # [..., 1, j]
     return signal >= bound
 
 
 @dataclass
 class Phase:
-    """The outcome of one transmission phase `[B, N]`: `sender[j]` the robot whose message robot j
+    """The outcome of one transmission phase `[..., N]`: `sender[j]` the robot whose message robot j
     received (-1: none), `direct[j]` whether j was that message's addressee (else it eavesdropped),
     `delivered[i]` whether robot i's addressed message arrived."""
 
@@ -96,7 +97,8 @@ def transmit(
     gain: Tensor,
     power_mw: Tensor,
     target: Tensor,
-    radio: Radio,
+    noise_mw: float,
+    threshold: float,
     eavesdropping: bool = True,
     half_duplex: bool = False,
 ) -> Phase:
@@ -109,22 +111,37 @@ def transmit(
     and whose.
 
     Args:
-        gain: `[B, N, N]`. power_mw: `[B, N]` (ignored where silent). target: `[B, N]` long, -1 silent.
+        gain: `[..., N, N]` (broadcast against the other arguments' leading dims). power_mw: `[..., N]`
+            (ignored where silent). target: `[..., N]` long, -1 silent.
+        noise_mw: N0 (`Radio.noise_mw`). threshold: the linear gamma (`Radio.threshold`), above 1.
     """
-    if radio.min_sinr_db <= 0:
-        raise ValueError(f"min_sinr_db must be > 0 (one sender per receiver), got {radio.min_sinr_db}")
+    check_one_sender_per_receiver(threshold)
     sending = target >= 0
     power = torch.where(sending, power_mw.double(), torch.zeros((), dtype=torch.float64, device=gain.device))
-    ok = reaches(gain, power, radio.noise_mw, radio.threshold)  # [B, i, j]
-    heard = ok.any(dim=1)  # [B, j]
-    loudest = ok.to(torch.uint8).argmax(dim=1)  # [B, j]: the one sender that passes at j
-    own = torch.arange(target.shape[1], device=target.device)
-    addressed = heard & (target.gather(1, loudest) == own)
+    ok = reaches(gain, power, noise_mw, threshold)  # [..., i, j]
+    heard = ok.any(dim=-2)  # [..., j]
+    loudest = ok.to(torch.uint8).argmax(dim=-2)  # [..., j]: the one sender that passes at j
+    return receive(heard, loudest, target, eavesdropping, half_duplex)
+
+
+def check_one_sender_per_receiver(threshold: float) -> None:
+    """Raise unless the linear SINR threshold is above 1 (0 dB), so a signal that passes is the only one."""
+    if threshold <= 1.0:
+        raise ValueError(f"the SINR threshold must be above 0 dB (one sender per receiver), got {threshold} (linear)")
+
+
+def receive(heard: Tensor, loudest: Tensor, target: Tensor, eavesdropping: bool, half_duplex: bool) -> Phase:
+    """A phase's outcome from its SINR tests: `heard [..., j]` whether a signal passes at robot j,
+    `loudest [..., j]` whose (any index where none does), `target [..., N]` whom each robot
+    addresses (-1 silent); eavesdropping and half duplex as in `transmit`."""
+    own = torch.arange(target.shape[-1], device=target.device)
+    sending = target >= 0
+    addressed = heard & (target.gather(-1, loudest) == own)
     silent = ~sending
     got = addressed & silent if half_duplex else addressed
     if eavesdropping:
         got = got | (heard & silent)
     sender = torch.where(got, loudest, -1)
     direct = got & addressed
-    delivered = sending & torch.where(direct, sender, -1).gather(1, target.clamp_min(0)).eq(own)
+    delivered = sending & torch.where(direct, sender, -1).gather(-1, target.clamp_min(0)).eq(own)
     return Phase(sender=sender, direct=direct, delivered=delivered)
