@@ -5,7 +5,7 @@
 #                                                       k-sweep-short longer-a longer-b wide-a wide-b
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
 #                                                       cohesive cohesive-long-a cohesive-long-b cohesive-sizes
-#                                                       cohesive-no-floor vel-long-no-floor
+#                                                       cohesive-no-floor vel-long-no-floor vel-long-more-seeds
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -37,7 +37,8 @@
 # seed 0 policy (shorter regime), the centralized expert and the cohesive teacher at 50-1,000 robots
 # under both reset scalings. `cohesive-no-floor`: the original regime's K = 3 runs again with beta
 # decaying to 0 (no floor at 0.5), seeds 0 and 1; `vel-long-no-floor` the same for gym-flock's expert
-# with velocity levels at r = 0.5, K = 1 and 4.
+# with velocity levels at r = 0.5, K = 1 and 4; `vel-long-more-seeds` (not in the default list) adds seeds 2 and 3
+# to k-sweep-vel-long's r = 0.5 runs of K = 1 and 4.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -144,11 +145,12 @@ k_sweep_vel() {  # K = 1..4, seeds 0 and 1, r = 1.0 and 0.5, the shorter regime 
 }
 
 long_vel_runs() {  # TAG RADIUS "KS" [overrides...]: the original regime (8 episodes side by side) with velocity
-  # levels at RADIUS, each K of KS, seeds 0 and 1, each run evaluated; runs corl19x8_TAG_k{K}_r{RADIUS}-seed{S}
+  # levels at RADIUS, each K of KS, seeds $SEEDS (0 and 1 unless set), each run evaluated; runs
+  # corl19x8_TAG_k{K}_r{RADIUS}-seed{S}
   local tag=$1 r=$2 ks=$3 k seed
   shift 3
   for k in $ks; do
-    for seed in 0 1; do
+    for seed in ${SEEDS:-0 1}; do
       train "corl19x8_${tag}_k${k}_r$r" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
         task.comm_range="$r" "${SIDE_BY_SIDE[@]}" "${VEL[@]}" "$@"
       evaluate "$RUNS/corl19x8_${tag}_k${k}_r$r-seed$seed"
@@ -272,6 +274,10 @@ vel_long_no_floor() {  # the original regime with velocity levels at r = 0.5, K 
   long_vel_runs vel_nofloor 0.5 "4 1" learner.options.beta_min=0
 }
 
+vel_long_more_seeds() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (beta's floor kept) on seeds 2 and 3
+  SEEDS="2 3" long_vel_runs vel 0.5 "4 1"
+}
+
 cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
   local run="$RUNS/coh_vel_k3_r1.0-seed0" scaling
   for scaling in density reference; do
@@ -306,9 +312,10 @@ for stage in "${stages[@]}"; do
     cohesive-sizes) cohesive_sizes ;;
     cohesive-no-floor) cohesive_no_floor ;;
     vel-long-no-floor) vel_long_no_floor ;;
+    vel-long-more-seeds) vel_long_more_seeds ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor vel-long-no-floor beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor vel-long-no-floor vel-long-more-seeds beyond eval figures" >&2; exit 2 ;;
   esac
 done
