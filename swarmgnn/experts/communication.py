@@ -242,7 +242,7 @@ class SchedulerExpert:
             _put(busy, r_pick, picked, picked)
 
 
-# Elements of the largest tensor of a `BestResponseExpert` chunk (`[C, N, M, N, N]` float64): 64 MB.
+# Elements of the largest tensor of a `BestResponseExpert` chunk (`[C, N, 2, N, N]` float64): 64 MB.
 RESPONSE_CHUNK_ELEMENTS = 2**23
 
 
@@ -259,19 +259,19 @@ class BestResponseExpert:
 
     For every robot i and each of its candidates (silence, or addressing at full power a teammate
     that i's full power reaches over the noise alone), the env's step is replayed with i on that
-    candidate and every other robot on its slot in `actions`: the SINR tests of both phases
-    (`radio.transmit`), eavesdropping, half duplex and the two-way answers, on the buffers'
+    candidate and every other robot on its slot in `actions`: the SINR tests of both phases (those
+    of `radio.transmit`), eavesdropping, half duplex and the two-way answers, on the buffers'
     timestamps alone (the AoI reads nothing else). Robot i's label is the candidate whose step leaves
-    the team the least AoI; ties go to silence, then to the nearest slot. The count is the team's, so
+    the team the least AoI; ties go to silence, then to the lowest-numbered teammate. The count is the team's, so
     a robot is charged for the receptions its signal spoils as well as credited with the exchange it
     makes. Addressing a robot out of range is never a label (no answer can come back). The radio is
     the state's (before this step's motion, for mobile robots).
 
     The replay keeps sums, not tables: what robot j learns from s in the first phase is
     `sum_e max(0, ts_se - ts_je)` for every pair at once (`[C, N, N]`), and only the second phase's
-    receipts (a few per replay) read rows. The largest tensors are the first phase's SINR tests,
-    `[C, N, M, N, N]` for C environments at a time (`RESPONSE_CHUNK_ELEMENTS`), M the most candidates
-    of a robot. `act(state)` answers a silent team.
+    receipts (a few per replay) read rows. The largest tensors are the SINR tests of the two teams
+    per robot, `[C, N, 2, N, N]` for C environments at a time (`RESPONSE_CHUNK_ELEMENTS`); a replay's
+    own are `[C, N, M, N]`, M the most candidates of a robot. `act(state)` answers a silent team.
     """
 
     def __init__(self, action_space: ActionSpace) -> None:
@@ -295,8 +295,8 @@ class BestResponseExpert:
         share = signal_share(float(state["sinr_threshold"]))
         in_range = received >= share * (float(state["noise_mw"]) + received)
         reach = max(1, int(in_range.sum(dim=2).max()))
-        nearest = torch.argsort((~in_range).to(torch.uint8), dim=2, stable=True)[..., :reach]
-        teammates = torch.where(in_range.gather(2, nearest), nearest, -1)
+        reached = torch.argsort((~in_range).to(torch.uint8), dim=2, stable=True)[..., :reach]  # in range first
+        teammates = torch.where(in_range.gather(2, reached), reached, -1)
         return torch.cat([torch.full_like(teammates[..., :1], -1), teammates], dim=2)
 
     def stamps_after(self, state: dict[str, Tensor], actions: Tensor) -> tuple[Tensor, Tensor]:
@@ -312,7 +312,7 @@ class BestResponseExpert:
         robots = torch.arange(n, device=buffer.device)
         stamps = buffer[..., TIMESTAMP].double().clone()
         stamps[:, robots, robots] = state["time"].double().unsqueeze(1) + HALF_STEP  # as the step sends
-        per_chunk = max(1, RESPONSE_CHUNK_ELEMENTS // (candidates.shape[2] * n**3))
+        per_chunk = max(1, RESPONSE_CHUNK_ELEMENTS // (2 * n**3))
         chunks = range(0, b, per_chunk)
         totals = [self._totals(state, slice(e, e + per_chunk), stamps, target, power, candidates) for e in chunks]
         return torch.cat(totals), candidates
