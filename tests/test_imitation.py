@@ -243,14 +243,14 @@ def test_bc_records_its_dataset_from_the_expert_when_no_file_is_given() -> None:
 # --- DAgger ------------------------------------------------------------------------------
 
 
-def test_dagger_labels_come_from_the_expert_while_the_learner_acts() -> None:
+def learner_acting_dagger(expert) -> tuple[DAgger, list[Tensor]]:
+    """DAgger on 4 environments with beta 0 (the learner acts everywhere), started, and the list that
+    records every action batch the env is stepped with."""
     torch.manual_seed(0)
     env = small_t1(num_envs=4, max_steps=6)
-    policy = policy_for(env)
     config = DAggerConfig(beta_start=0.0, beta_decay=1.0, beta_min=0.0, updates_per_round=0, buffer_size=1000)
-    dagger = DAgger(env, policy, config, expert=ConstantExpert(8))
+    dagger = DAgger(env, policy_for(env), config, expert=expert)
     taken: list[Tensor] = []
-    wanted: list[Tensor] = []
     step = env.step
 
     def recording_step(actions: Tensor):
@@ -259,6 +259,12 @@ def test_dagger_labels_come_from_the_expert_while_the_learner_acts() -> None:
 
     env.step = recording_step  # type: ignore[method-assign]
     dagger.start(0)
+    return dagger, taken
+
+
+def test_dagger_labels_come_from_the_expert_while_the_learner_acts() -> None:
+    dagger, taken = learner_acting_dagger(ConstantExpert(8))
+    wanted: list[Tensor] = []
     for _ in range(12):
         wanted.append(dagger.policy_actions(dagger.obs))
         dagger.iterate()
@@ -281,20 +287,8 @@ class EchoingExpert(ConstantExpert):
 
 
 def test_a_responding_expert_labels_the_learners_own_actions() -> None:
-    torch.manual_seed(0)
-    env = small_t1(num_envs=4, max_steps=6)
-    config = DAggerConfig(beta_start=0.0, beta_decay=1.0, beta_min=0.0, updates_per_round=0, buffer_size=1000)
     expert = EchoingExpert()
-    dagger = DAgger(env, policy_for(env), config, expert=expert)
-    taken: list[Tensor] = []
-    step = env.step
-
-    def recording_step(actions: Tensor):
-        taken.append(actions.clone())
-        return step(actions)
-
-    env.step = recording_step  # type: ignore[method-assign]
-    dagger.start(0)
+    dagger, taken = learner_acting_dagger(expert)
     for _ in range(5):
         dagger.iterate()
     labels = dagger.buffer.storage["actions"][:20].view(5, 4, -1)
