@@ -6,6 +6,7 @@
 #                                                       k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b
 #                                                       cohesive cohesive-long-a cohesive-long-b cohesive-sizes
 #                                                       cohesive-no-floor vel-long-no-floor vel-long-more-seeds
+#                                                       vel-long-continued
 #                                                       beyond eval figures
 #                                                       (none given: all, in that order)
 #
@@ -38,7 +39,8 @@
 # under both reset scalings. `cohesive-no-floor`: the original regime's K = 3 runs again with beta
 # decaying to 0 (no floor at 0.5), seeds 0 and 1; `vel-long-no-floor` the same for gym-flock's expert
 # with velocity levels at r = 0.5, K = 1 and 4; `vel-long-more-seeds` (not in the default list) adds seeds 2 and 3
-# to k-sweep-vel-long's r = 0.5 runs of K = 1 and 4.
+# to k-sweep-vel-long's r = 0.5 runs of K = 1 and 4, and `vel-long-continued` (not in the default list either)
+# trains those runs (seeds 0, 1) for another 400 episodes from their last checkpoints, beta at its floor.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -278,6 +280,19 @@ vel_long_more_seeds() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (beta'
   SEEDS="2 3" long_vel_runs vel 0.5 "4 1"
 }
 
+vel_long_continued() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (seeds 0, 1) trained for another 400
+  # episodes from their last checkpoints, beta at its floor (0.5) throughout: 800 episodes in all
+  local k seed
+  for k in 4 1; do
+    for seed in 0 1; do
+      train "corl19x8_vel_cont_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
+        task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" learner.options.beta_start=0.5 \
+        train.init_from="$RUNS/corl19x8_vel_k${k}_r0.5-seed$seed/checkpoints/last.pt"
+      evaluate "$RUNS/corl19x8_vel_cont_k${k}_r0.5-seed$seed"
+    done
+  done
+}
+
 cohesive_sizes() {  # the cohesive teacher's K = 3 policy (shorter regime, seed 0) and the teacher at 50-1,000 robots
   local run="$RUNS/coh_vel_k3_r1.0-seed0" scaling
   for scaling in density reference; do
@@ -313,9 +328,10 @@ for stage in "${stages[@]}"; do
     cohesive-no-floor) cohesive_no_floor ;;
     vel-long-no-floor) vel_long_no_floor ;;
     vel-long-more-seeds) vel_long_more_seeds ;;
+    vel-long-continued) vel_long_continued ;;
     others) others ;;
     eval) evaluations ;;
     figures) figures ;;
-    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor vel-long-no-floor vel-long-more-seeds beyond eval figures" >&2; exit 2 ;;
+    *) echo "error: stage: unknown '$stage'; allowed: k-sweep-a k-sweep-b original others k-sweep-short longer-a longer-b wide-a wide-b k-sweep-vel k-sweep-vel-long vel-long-more-a vel-long-more-b cohesive cohesive-long-a cohesive-long-b cohesive-sizes cohesive-no-floor vel-long-no-floor vel-long-more-seeds vel-long-continued beyond eval figures" >&2; exit 2 ;;
   esac
 done
