@@ -28,9 +28,9 @@ import torch
 from torch import Tensor
 
 from swarmgnn.core.spaces import ActionSpace
-from swarmgnn.envs.data_distribution.buffers import TIMESTAMP, VX, VY
-from swarmgnn.envs.data_distribution.env import HALF_STEP
-from swarmgnn.envs.data_distribution.radio import check_one_sender_per_receiver, receive, signal_share
+from swarmgnn.envs.data_distribution.buffers import HALF_STEP, TIMESTAMP, VX, VY
+from swarmgnn.envs.data_distribution.radio import signal_share
+from swarmgnn.envs.data_distribution.replay import Air, Team, stamp_totals
 from swarmgnn.envs.data_distribution.slots import slot_of_target, target_of_slot
 
 DEFAULT_MST_P = 0.08  # the original's tuned values at 40 stationary robots (tuned-power.csv, 250 m)
@@ -242,18 +242,6 @@ class SchedulerExpert:
             _put(busy, r_pick, picked, picked)
 
 
-# Elements of the largest tensor of a `BestResponseExpert` chunk (`[C, N, 2, N, N]` float64): 64 MB.
-RESPONSE_CHUNK_ELEMENTS = 2**23
-
-
-def _rows_after(stamps: Tensor, env: Tensor, robot: Tensor, sender: Tensor) -> Tensor:
-    """`[R, N]` the timestamp rows of robots `robot` `[R]` of environments `env` `[R]` after a phase
-    in which each got the buffer of `sender` `[R]` (-1: nothing): entry by entry the newer
-    (`buffers.merge` on the timestamps). `stamps`: `[C, N, N]` before the phase."""
-    own = stamps[env, robot]
-    return torch.where((sender >= 0).unsqueeze(1), torch.maximum(own, stamps[env, sender.clamp_min(0)]), own)
-
-
 class BestResponseExpert:
     """Each robot's best answer, this step, to what its teammates do (`respond(state, actions)`).
 
@@ -267,11 +255,8 @@ class BestResponseExpert:
     makes. Addressing a robot out of range is never a label (no answer can come back). The radio is
     the state's (before this step's motion, for mobile robots).
 
-    The replay keeps sums, not tables: what robot j learns from s in the first phase is
-    `sum_e max(0, ts_se - ts_je)` for every pair at once (`[C, N, N]`), and only the second phase's
-    receipts (a few per replay) read rows. The largest tensors are the SINR tests of the two teams
-    per robot, `[C, N, 2, N, N]` for C environments at a time (`RESPONSE_CHUNK_ELEMENTS`); a replay's
-    own are `[C, N, M, N]`, M the most candidates of a robot. `act(state)` answers a silent team.
+    The replays are `envs/data_distribution/replay.py`'s, on timestamp sums. `act(state)` answers a
+    silent team.
     """
 
     def __init__(self, action_space: ActionSpace) -> None:
@@ -302,96 +287,24 @@ class BestResponseExpert:
     def stamps_after(self, state: dict[str, Tensor], actions: Tensor) -> tuple[Tensor, Tensor]:
         """`(totals [B, N, M] float64, candidates [B, N, M])`: the sum of all buffer timestamps after
         the step in which robot i addresses `candidates[b, i, m]` (`candidates()`; -1: silence) at
-        full power and the others play `actions` `[B, N]` (slots)."""
+        full power and the others play `actions` `[B, N]` (slots); `replay.stamp_totals`."""
         buffer = state["buffer"]
         b, n = buffer.shape[:2]
-        levels, _ = _full_power(state)
+        levels, level = _full_power(state)
         slots = actions.to(buffer.device).long().clamp(0, n * levels - 1)
-        target, power = target_of_slot(slots, levels), state["level_mw"][slots % levels]
-        candidates = self.candidates(state)
         robots = torch.arange(n, device=buffer.device)
+        time = state["time"].double() + HALF_STEP  # the first phase's: own entries are sent stamped so
         stamps = buffer[..., TIMESTAMP].double().clone()
-        stamps[:, robots, robots] = state["time"].double().unsqueeze(1) + HALF_STEP  # as the step sends
-        per_chunk = max(1, RESPONSE_CHUNK_ELEMENTS // (2 * n**3))
-        chunks = range(0, b, per_chunk)
-        totals = [self._totals(state, slice(e, e + per_chunk), stamps, target, power, candidates) for e in chunks]
-        return torch.cat(totals), candidates
-
-    def _totals(
-        self, state: dict[str, Tensor], envs: slice, stamps: Tensor, target: Tensor, power: Tensor, candidates: Tensor
-    ) -> Tensor:
-        """`[C, N, M]` `stamps_after`'s totals for the environments `envs` of the batch.
-
-        Replay (e, i, m) is robot i on candidate m, every other robot on its own slot. Its first
-        phase's SINR tests are those of one of two teams, i silent (v = 0) or i sending (v = 1), so
-        they are computed for the two (`[C, i, 2, k, j]`). Its answers are those of the same team
-        with i addressing nobody, plus at most the one robot that answers i; each receiver's test is
-        taken on the strongest signal, the only one that can pass (`check_one_sender_per_receiver`).
-        """
-        stamps, target, power, candidates = stamps[envs], target[envs], power[envs], candidates[envs]
-        gain = state["gain"][envs]
-        c, n = target.shape
-        m = candidates.shape[2]
-        dev = target.device
-        noise, threshold = float(state["noise_mw"]), float(state["sinr_threshold"])
-        check_one_sender_per_receiver(threshold)
-        share = signal_share(threshold)
-        eavesdropping, half_duplex = bool(state["eavesdropping"]), bool(state["half_duplex"])
-        full = state["level_mw"].max()
-        robots = torch.arange(n, device=dev)
-        is_i = torch.eye(n, dtype=torch.bool, device=dev).unsqueeze(1)  # [i, 1, k]: robot k is the replaced one
-
-        def by_variant(values: Tensor) -> Tensor:  # [C, i, 2, N] -> [C, i, M, N], each replay's team
-            variant = (candidates >= 0).long().unsqueeze(-1).expand(c, n, m, n)
-            return values.gather(2, variant)
-
-        def strongest(signal: Tensor) -> tuple[Tensor, Tensor, Tensor]:  # [..., k, j] -> 3 x [..., j]
-            value, sender = signal.max(dim=-2)
-            return value, sender, signal.sum(dim=-2)
-
-        # The first phase: both teams' tests, then each replay's receipts.
-        sending_power = torch.where(target >= 0, power, torch.zeros((), dtype=power.dtype, device=dev))
-        team_power = torch.where(
-            is_i, torch.stack([torch.zeros_like(full), full]).unsqueeze(1), sending_power[:, None, None]
+        stamps[:, robots, robots] = time.unsqueeze(1)
+        target, power = target_of_slot(slots, levels), state["level_mw"][slots % levels]
+        team = Team(stamps=stamps, time=time, gain=state["gain"], target=target, power=power)
+        air = Air(
+            noise_mw=float(state["noise_mw"]),
+            threshold=float(state["sinr_threshold"]),
+            two_way=bool(state["two_way"]),
+            eavesdropping=bool(state["eavesdropping"]),
+            half_duplex=bool(state["half_duplex"]),
         )
-        value, sender, heard_power = strongest(gain[:, None, None] * team_power.unsqueeze(-1))  # [C, i, 2, j]
-        heard = value >= share * (noise + heard_power)
-        targets = torch.where(is_i, candidates.unsqueeze(-1), target[:, None, None, :])  # [C, i, M, k]
-        first = receive(by_variant(heard), by_variant(sender), targets, eavesdropping, half_duplex)
-        # learned[e, j, s]: what robot j gains from s's buffer, sum_x max(0, ts_sx - ts_jx).
-        learned = (stamps.unsqueeze(1) - stamps.unsqueeze(2)).clamp_min(0).sum(-1)  # [C, j, s]
-        got = learned.flatten(1).gather(1, (robots * n + first.sender.clamp_min(0)).flatten(1))
-        total = stamps.sum(dim=(1, 2))[:, None, None] + (got.view(c, n, m, n) * (first.sender >= 0)).sum(-1)
-        if not bool(state["two_way"]):
-            return total
-        total = total + n * HALF_STEP  # every robot's own entry is stamped again before the answers
-
-        # The answers: each team's with i addressing nobody (target i itself), then the one answer to i.
-        nobody = torch.stack([torch.full_like(robots, -1), robots], dim=1).unsqueeze(-1)  # [i, 2, 1]
-        team = receive(heard, sender, torch.where(is_i, nobody, target[:, None, None, :]), eavesdropping, half_duplex)
-        answer_power = torch.where(team.direct, team_power.gather(-1, team.sender.clamp_min(0)), 0.0)
-        value, sender, heard_power = (
-            by_variant(x) for x in strongest(gain[:, None, None] * answer_power.unsqueeze(-1))
-        )
-        answers_i = torch.where(first.direct, first.sender, -1) == robots.view(1, n, 1, 1)  # [C, i, M, k]
-        to_i = answers_i.to(torch.uint8).argmax(-1)  # [C, i, M]: the robot answering i, if any
-        extra = gain.gather(1, to_i.view(c, n * m, 1).expand(c, n * m, n)).view(c, n, m, n)
-        extra = extra * full * answers_i.any(-1, keepdim=True)  # [C, i, M, j]
-        louder = extra > value
-        heard = torch.maximum(value, extra) >= share * (noise + heard_power + extra)
-        sender = torch.where(louder, to_i.unsqueeze(-1), sender)
-        second = receive(heard, sender, torch.where(first.direct, first.sender, -1), eavesdropping, half_duplex)
-
-        replay, receiver = (second.sender >= 0).flatten(0, 2).nonzero(as_tuple=True)  # the replays' receipts
-        if not receiver.numel():
-            return total
-        env = replay // (n * m)
-        answerer = second.sender.flatten(0, 2)[replay, receiver]
-        before = first.sender.flatten(0, 2)[replay]  # [R, N] whom each robot heard in the first phase
-        restamped = state["time"][envs].double()[env].unsqueeze(1) + 2 * HALF_STEP
-        rows = []
-        for robot in (receiver, answerer):
-            row = _rows_after(stamps, env, robot, before.gather(1, robot.unsqueeze(1)).squeeze(1))
-            rows.append(row.scatter(1, robot.unsqueeze(1), restamped))
-        gained = (rows[1] - rows[0]).clamp_min(0).sum(1)
-        return total.flatten().index_add(0, replay, gained).view(c, n, m)
+        candidates = self.candidates(state)
+        full = state["level_mw"][level].expand(b, n)
+        return stamp_totals(team, candidates, full, air), candidates

@@ -13,6 +13,7 @@ from torch import Tensor
 TIMESTAMP, PARENT, X, Y, VX, VY, LAST_CONTACT = range(7)
 FIELDS = 7
 COPIED = 6  # fields a receipt copies: timestamp, parent, position, velocity (not last_contact)
+HALF_STEP = 0.5  # time units of one transmission phase (the original's TIMESTEP)
 
 
 def empty_buffers(pos: Tensor, vel: Tensor) -> Tensor:

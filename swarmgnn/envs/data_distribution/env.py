@@ -15,6 +15,7 @@ from torch import Tensor
 from swarmgnn.core.env import Observation, StepResult
 from swarmgnn.core.spaces import EdgeChoiceActions
 from swarmgnn.envs.data_distribution.buffers import (
+    HALF_STEP,
     LAST_CONTACT,
     TIMESTAMP,
     VX,
@@ -33,7 +34,6 @@ PROTOCOLS = ("two_way", "push")
 REWARDS = ("aoi", "variance")
 FLOCKING_SOURCES = ("buffer", "neighbours")
 METRICS = ("aoi", "velocity_variance", "delivery_rate", "transmissions")
-HALF_STEP = 0.5  # time units of one transmission phase (the original's TIMESTEP)
 MOTION_DT = 0.1  # seconds of motion per step (the original's ts_length)
 MAX_ACCELERATION = 10.0
 AREA_PER_40 = 1000.0  # side (m) of the square of 40 robots; it grows with sqrt(N / 40)
