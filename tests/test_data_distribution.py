@@ -798,6 +798,33 @@ def test_credit_range_zero_and_unbounded():
     assert err.value.field == "task.options.credit_range"
 
 
+@pytest.mark.parametrize(
+    "options", [{}, {"protocol": "push"}, {"mobility": "random_walk"}], ids=["two_way", "push", "mobile"]
+)
+def test_difference_reward_is_the_aoi_each_robots_action_removed(options):
+    n = 9
+    env = DataDistributionEnv(num_envs=3, n_agents=n, seed=3, max_steps=50, difference_reward=True, **options)
+    env.reset(seed=3)
+    actions = torch.Generator().manual_seed(4)
+    for _ in range(5):
+        env.step(torch.randint(0, n, (3, n), generator=actions))
+    team = torch.randint(0, n, (3, n), generator=actions)
+    saved = env.get_state()
+    summed = {}
+    for silent in [None, *range(n)]:  # the step taken, and the same step with robot i silent
+        env.set_state(saved)
+        played = team.clone()
+        if silent is not None:
+            played[:, silent] = 0
+        result = env.step(played)
+        summed[silent] = env.buffer[..., TIMESTAMP].double().sum(dim=(1, 2))
+        if silent is None:
+            reward = result.reward
+    removed = torch.stack([summed[None] - summed[i] for i in range(n)], dim=1) / n**2  # [B, N]
+    torch.testing.assert_close(reward.double(), removed * (env.dt / env.duration), rtol=1e-6, atol=1e-9)
+    assert bool((reward[team == 0] == 0).all()) and bool((reward != 0).any())
+
+
 def test_task_builds_and_refuses_bad_config():
     env = make_task("data_distribution", num_envs=2, n_agents=4, max_steps=5, power=0.64, protocol="push")
     assert isinstance(env, DataDistributionEnv) and env.n_agents == 4 and env.dt == 0.5
@@ -814,6 +841,10 @@ def test_task_builds_and_refuses_bad_config():
     with pytest.raises(ConfigError) as err:
         make_task("data_distribution", protocol="shout")
     assert err.value.field == "task.options.protocol"
+    for clash in ({"credit_range": 300.0}, {"reward": "variance", "mobility": "flocking"}):
+        with pytest.raises(ConfigError, match="needs reward: aoi and no credit_range") as err:
+            make_task("data_distribution", difference_reward=True, **clash)
+        assert err.value.field == "task.options.difference_reward"
 
 
 def velocity_variance(env: DataDistributionEnv) -> torch.Tensor:

@@ -27,6 +27,7 @@ from swarmgnn.envs.data_distribution.buffers import (
 )
 from swarmgnn.envs.data_distribution.graph import BufferGraphBuilder
 from swarmgnn.envs.data_distribution.radio import Phase, Radio, transmit
+from swarmgnn.envs.data_distribution.replay import Air, Team, stamp_totals
 from swarmgnn.envs.data_distribution.slots import target_of_slot
 
 MOBILITY = ("stationary", "random_walk", "flocking")
@@ -62,6 +63,10 @@ class DataDistributionEnv:
     i (i included), of k's own part of the cost (k's buffer AoI, or `|v_k - mean v|^2`), times
     `dt / duration`: a local reward whose team mean is the team reward when r covers the team, and
     that still charges a robot for the interference it causes its neighbours. r = 0: its own part.
+    With `difference_reward`, robot i's reward is the AoI its own action removed in the step, the
+    summed timestamps of the step taken minus those of the same step with i silent
+    (`replay.stamp_totals`), over N^2 entries, times `dt / duration`: 0 for a silent robot, below 0
+    for one whose signal only spoils others' receptions.
 
     Metrics at episode ends: `aoi` (time-mean AoI), `velocity_variance` (time-mean), `delivery_rate`
     (addressed messages delivered / sent, phase 1), `transmissions` (messages sent per robot per step).
@@ -75,8 +80,8 @@ class DataDistributionEnv:
             flocking_source: "buffer" (the velocities the robot's buffer holds) or "neighbours" (the
             true velocities of the robots within `connect_range`: the reference of perfect
             communication). max_speed: m/s. connect_range: m. credit_range: m, or None for the
-            team-shared reward. candidate_range: m, or None: the teammates robot i may address
-            (`BufferGraphBuilder`).
+            team-shared reward. difference_reward: the reward above instead of the team's.
+            candidate_range: m, or None: the teammates robot i may address (`BufferGraphBuilder`).
     """
 
     # Trained policies are evaluated by sampling: the mode of a communication policy is silence.
@@ -101,6 +106,7 @@ class DataDistributionEnv:
         reward: str = "aoi",
         flocking_source: str = "buffer",
         credit_range: float | None = None,
+        difference_reward: bool = False,
         candidate_range: float | None = None,
     ) -> None:
         if n_agents < 2:
@@ -117,6 +123,8 @@ class DataDistributionEnv:
         self.mobility, self.max_speed, self.connect_range = mobility, float(max_speed), float(connect_range)
         self.reward_kind, self.flocking_source = reward, flocking_source
         self.credit_range = None if credit_range is None else float(credit_range)
+        self.difference_reward = difference_reward
+        self._air = Air(self.radio.noise_mw, self.radio.threshold, protocol == "two_way", eavesdropping, half_duplex)
         self.half_side = 0.5 * AREA_PER_40 * math.sqrt(n_agents / 40.0)
         self._half_sides = torch.full((num_envs,), self.half_side, device=self.device)
         self.dt = 2 * HALF_STEP if protocol == "two_way" else HALF_STEP
@@ -147,6 +155,17 @@ class DataDistributionEnv:
         gap = (self.pos.unsqueeze(2) - self.pos.unsqueeze(1)).pow(2).sum(-1)
         near = (gap <= self.credit_range**2).to(own.dtype)  # [B, N, N], diagonal 1
         return (near @ own.unsqueeze(-1)).squeeze(-1) / near.sum(-1)
+
+    def _difference_credit(self, target: Tensor, power: Tensor) -> Tensor:
+        """`[B, N]` (float64) the AoI robot i's action removes in the step about to be sent (`target`,
+        `power` `[B, N]`; own entries already stamped): the step's summed timestamps minus those of
+        the same step with i silent, over the N^2 entries."""
+        n = self.n_agents
+        stamps = self.buffer[..., TIMESTAMP].double()
+        team = Team(stamps=stamps, time=self.time.double(), gain=self.gain, target=target, power=power)
+        candidates = torch.stack([target, torch.full_like(target, -1)], dim=2)
+        totals = stamp_totals(team, candidates, power, self._air)
+        return (totals[..., 0] - totals[..., 1]) / n**2
 
     # --- views -------------------------------------------------------------------------
     def _observe(self) -> Observation:
@@ -298,6 +317,7 @@ class DataDistributionEnv:
         envs = torch.arange(b, device=self.device).unsqueeze(1)
         addressee = torch.where(target >= 0, target, torch.arange(n, device=self.device))
         self.buffer[envs, torch.arange(n, device=self.device), addressee, LAST_CONTACT] = self.time.unsqueeze(1)
+        credit = self._difference_credit(target, power) if self.difference_reward else None
         push = transmit(self.gain, power, target, *self._radio_constants, self.eavesdropping, self.half_duplex)
         self.buffer = merge(self.buffer, push.sender)
         phases = [push]
@@ -322,7 +342,9 @@ class DataDistributionEnv:
         self._steps += 1
         terminated = torch.zeros(b, dtype=torch.bool, device=self.device)
         truncated = self._steps >= self.max_steps
-        if self.credit_range is None:
+        if credit is not None:
+            reward = (credit * (self.dt / self.duration)).to(team.dtype)
+        elif self.credit_range is None:
             reward = team.unsqueeze(1).expand(b, n).clone()
         else:
             reward = -self._local_cost() * (self.dt / self.duration)

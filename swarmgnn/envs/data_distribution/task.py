@@ -30,6 +30,8 @@ class DataDistributionTask(TaskConfig):
     - `reward`: aoi (age of information) or variance (velocity variance, flocking).
     - `credit_range`: null (the original: every robot gets the team's reward) or metres: robot i's
       reward is the mean of its neighbours' own costs within that range (0: its own buffer's AoI).
+    - `difference_reward`: robot i's reward is the AoI its own action removed this step: the step
+      replayed with i silent against the step taken (`replay.py`; a difference reward, AoI only).
     - `candidate_range`: null (the original: robot i may address every teammate) or metres: robot i
       may address only the teammates its buffer places within that distance, and those it has never
       heard of; the others keep their slots, blocked (`GraphBatch.blocked`).
@@ -57,6 +59,7 @@ class DataDistributionTask(TaskConfig):
     credit_range: float | None = setting(
         None, "m: each robot's reward is its neighbourhood's mean cost (null: the team's)", ge=0, le=1e9
     )
+    difference_reward: bool = setting(False, "each robot's reward: the AoI its own action removed this step")
     candidate_range: float | None = setting(
         None, "m: a robot addresses only teammates its buffer places this near (null: every one)", gt=0, le=1e9
     )
@@ -80,6 +83,10 @@ class DataDistributionTask(TaskConfig):
                 f"{path}.n_agents",
                 f"num_envs x n_agents^2 = {entries:,} buffer entries (7 numbers each); "
                 f"allowed: at most {MAX_BUFFER_ENTRIES:,}",
+            )
+        if self.difference_reward and (self.reward != "aoi" or self.credit_range is not None):
+            raise ConfigError(
+                f"{path}.options.difference_reward", "needs reward: aoi and no credit_range (it is its own credit)"
             )
         if self.reward == "variance" and self.mobility == "stationary":
             raise ConfigError(
@@ -114,5 +121,6 @@ class DataDistributionTask(TaskConfig):
             reward=self.reward,
             flocking_source=self.flocking_source,
             credit_range=self.credit_range,
+            difference_reward=self.difference_reward,
             candidate_range=self.candidate_range,
         )
