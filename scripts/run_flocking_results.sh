@@ -281,10 +281,12 @@ vel_long_more_seeds() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (beta'
 }
 
 vel_long_continued() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (seeds 0, 1) trained for another 400
-  # episodes from their last checkpoints, beta at its floor (0.5) throughout: 800 episodes in all
+  # episodes from their last checkpoints, beta at its floor (0.5) throughout: 800 episodes in all. The first
+  # 400 episodes are trained here when k-sweep-vel-long has not; KS and SEEDS pick a subset (one chain per core)
   local k seed
-  for k in 4 1; do
-    for seed in 0 1; do
+  for k in ${KS:-4 1}; do
+    for seed in ${SEEDS:-0 1}; do
+      SEEDS=$seed long_vel_runs vel 0.5 "$k"
       train "corl19x8_vel_cont_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
         task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" learner.options.beta_start=0.5 \
         train.init_from="$RUNS/corl19x8_vel_k${k}_r0.5-seed$seed/checkpoints/last.pt"
