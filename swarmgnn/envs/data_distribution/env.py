@@ -114,7 +114,6 @@ class DataDistributionEnv:
         self.device = torch.device(device)
         self.num_envs, self.n_agents, self.max_steps = num_envs, n_agents, max_steps
         self.radio = radio or Radio()
-        self._radio_constants = (self.radio.noise_mw, self.radio.threshold)
         levels = tuple(power_levels) if power_levels else (float(power),)
         self.power_levels = levels
         self._level_fractions = torch.tensor(levels, device=self.device)
@@ -155,6 +154,11 @@ class DataDistributionEnv:
         gap = (self.pos.unsqueeze(2) - self.pos.unsqueeze(1)).pow(2).sum(-1)
         near = (gap <= self.credit_range**2).to(own.dtype)  # [B, N, N], diagonal 1
         return (near @ own.unsqueeze(-1)).squeeze(-1) / near.sum(-1)
+
+    def _transmit(self, power: Tensor, target: Tensor) -> Phase:
+        """One phase on this env's radio and protocol: `power`, `target` `[B, N]` (-1 silent)."""
+        air = self._air
+        return transmit(self.gain, power, target, air.noise_mw, air.threshold, air.eavesdropping, air.half_duplex)
 
     def _difference_credit(self, target: Tensor, power: Tensor) -> Tensor:
         """`[B, N]` (float64) the AoI robot i's action removes in the step about to be sent (`target`,
@@ -318,16 +322,14 @@ class DataDistributionEnv:
         addressee = torch.where(target >= 0, target, torch.arange(n, device=self.device))
         self.buffer[envs, torch.arange(n, device=self.device), addressee, LAST_CONTACT] = self.time.unsqueeze(1)
         credit = self._difference_credit(target, power) if self.difference_reward else None
-        push = transmit(self.gain, power, target, *self._radio_constants, self.eavesdropping, self.half_duplex)
+        push = self._transmit(power, target)
         self.buffer = merge(self.buffer, push.sender)
         phases = [push]
         if self.protocol == "two_way":
             answer_to = torch.where(push.direct, push.sender, -1)
             answer_power = power.gather(1, push.sender.clamp_min(0))
             self._tick()
-            reply = transmit(
-                self.gain, answer_power, answer_to, *self._radio_constants, self.eavesdropping, self.half_duplex
-            )
+            reply = self._transmit(answer_power, answer_to)
             self.buffer = merge(self.buffer, reply.sender)
             phases.append(reply)
         self.last_target, self.last_phases = target, phases
