@@ -67,6 +67,22 @@ def test_trials_run_at_the_sweeps_own_priority(local_ray):
     assert ray.get(_niceness.remote()) == os.nice(0)  # Ray's default adds 15 to its workers' niceness
 
 
+@ray.remote
+def _start_environment() -> dict[str, str]:
+    """The worker process's environment as it was when the process started (glibc reads it then)."""
+    entries = Path("/proc/self/environ").read_bytes().split(b"\0")
+    return dict(e.decode().split("=", 1) for e in entries if b"=" in e)
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="Linux's /proc")
+def test_trial_workers_start_with_the_single_arena_allocator(local_ray):
+    from swarmgnn.experiment.allocator import SINGLE_ARENA_ENV
+
+    environment = ray.get(_start_environment.remote())
+    for key, value in SINGLE_ARENA_ENV.items():
+        assert environment.get(key) == value
+
+
 def _summary(out):
     return json.loads((out / "sweep.json").read_text())
 

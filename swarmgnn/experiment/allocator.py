@@ -8,6 +8,13 @@ every block from its heap and keep what is freed there, so the next pass reuses 
 On this 2-core machine 6,400 transitions of CNN MAPPO (configs/ta_cnn_mappo.yaml) took 79 s
 instead of 146 s with glibc's default (2 s in the kernel instead of 62 s), with the same
 metrics. The cost is that the process's resident memory stays at its peak.
+
+That holds for the main thread's arena only. A thread of its own (a Ray Tune trial runs in one)
+allocates from an arena whose heaps are at most 64 MiB, and glibc maps every larger block afresh
+whatever `mallopt` says. `SINGLE_ARENA_ENV` puts every thread on the main arena; it must be in the
+process's environment when it starts, so a sweep gives it to its Ray workers (`sweep.tune.start_ray`).
+A 9,600-transition CNN MAPPO trial (minibatch 800) took 155 s in a Ray trial without it and 88 s
+with it, against 96 s for `swarmgnn train`.
 """
 
 from __future__ import annotations
@@ -20,6 +27,9 @@ M_MMAP_MAX = -4
 
 # Freed memory at the top of the heap is handed back only beyond this many bytes.
 TRIM_THRESHOLD = 2**31 - 1
+
+# glibc's arena count, read at process start: 1 keeps every thread's blocks in the main heap.
+SINGLE_ARENA_ENV = {"MALLOC_ARENA_MAX": "1"}
 
 _applied = False
 

@@ -45,11 +45,22 @@ def start_ray(address: str | None, num_cpus: int | None) -> None:
     beside any other job on the machine, a local sweep's trials then ran about five times slower
     than at the driver's priority. Worker niceness 0 keeps them at the sweep's own priority, so
     `nice swarmgnn sweep ...` means what it says.
+
+    The workers start with `SINGLE_ARENA_ENV` (experiment/allocator.py): a trial trains in a thread
+    of its own, where glibc would otherwise map every block above 64 MiB afresh.
     """
     os.environ.setdefault("RAY_worker_niceness", "0")
     import ray
 
-    ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+    from swarmgnn.experiment.allocator import SINGLE_ARENA_ENV
+
+    ray.init(
+        address=address,
+        num_cpus=num_cpus,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": dict(SINGLE_ARENA_ENV)},
+    )
 
 
 def run_on_ray(
