@@ -40,7 +40,7 @@
 # decaying to 0 (no floor at 0.5), seeds 0 and 1; `vel-long-no-floor` the same for gym-flock's expert
 # with velocity levels at r = 0.5, K = 1 and 4; `vel-long-more-seeds` (not in the default list) adds seeds 2 and 3
 # to k-sweep-vel-long's r = 0.5 runs of K = 1 and 4, and `vel-long-continued` (not in the default list either)
-# trains those runs (seeds 0, 1) for another 400 episodes from their last checkpoints, beta at its floor.
+# trains those runs (seeds 0-3) for another 400 episodes from their last checkpoints, beta at its floor.
 # Every run is `swarmgnn train`, resumed where it stopped; every evaluation is `swarmgnn eval` on
 # full 1000-step episodes from the same seeds for every policy. Run the two k-sweep stages side by
 # side (one per core). Run folders: runs/flocking/NAME-seedS.
@@ -280,12 +280,12 @@ vel_long_more_seeds() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (beta'
   SEEDS="2 3" long_vel_runs vel 0.5 "4 1"
 }
 
-vel_long_continued() {  # k-sweep-vel-long's r = 0.5 runs of K = 4 and 1 (seeds 0, 1) trained for another 400
+vel_long_continued() {  # the r = 0.5 runs of K = 4 and 1 (seeds 0-3) trained for another 400
   # episodes from their last checkpoints, beta at its floor (0.5) throughout: 800 episodes in all. The first
-  # 400 episodes are trained here when k-sweep-vel-long has not; KS and SEEDS pick a subset (one chain per core)
+  # 400 episodes are trained here where they are missing; KS and SEEDS pick a subset (one chain per core)
   local k seed
   for k in ${KS:-4 1}; do
-    for seed in ${SEEDS:-0 1}; do
+    for seed in ${SEEDS:-0 1 2 3}; do
       SEEDS=$seed long_vel_runs vel 0.5 "$k"
       train "corl19x8_vel_cont_k${k}_r0.5" "$seed" configs/flocking_corl19.yaml task.options.levels="$k" \
         task.comm_range=0.5 "${SIDE_BY_SIDE[@]}" "${VEL[@]}" learner.options.beta_start=0.5 \
