@@ -3,9 +3,12 @@ seed's evaluated tasks completed (RUN/eval/sweep.json, the sweep's `eval:` secti
 and each seed's team return, duplicate approaches and box contacts.
 
     .venv/bin/python scripts/task_allocation_sweep_table.py runs/sweeps/ta_paper_cnn_lr
+    .venv/bin/python scripts/task_allocation_sweep_table.py sweeps/ta_paper_cnn_arch.yaml   # part-run
 
-Rows are ranked by the mean tasks completed; a configuration with a seed not yet evaluated shows
-only the seeds that are.
+Given a sweep folder, the trials are those of its sweep.json (written when the sweep ends); given
+the sweep file, those the file makes, in its default folder (runs/sweeps/NAME/), so a sweep still
+running can be tabulated. Rows are ranked by the mean tasks completed; a configuration with a seed
+not yet evaluated shows only the seeds that are.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import sys
 from pathlib import Path
 
 from swarmgnn.sweep.evaluation import read_eval
+from swarmgnn.sweep.spec import load_sweep
 
 COLUMNS = (
     ("team return", "team_return", "{:.1f}"),
@@ -32,13 +36,25 @@ def evaluated(trial: dict) -> dict | None:
     return next(iter(results["sizes"].values()))["trained"]
 
 
+def trials_of(path: Path) -> list[dict]:
+    """The trials (config_id, varied, seed, run_dir) of a sweep folder's sweep.json or of a sweep file."""
+    if path.is_file():
+        return [
+            {"config_id": t.config_id, "varied": t.varied, "seed": t.seed, "run_dir": str(t.run_dir)}
+            for t in load_sweep(path).trials
+        ]
+    if not (path / "sweep.json").is_file():
+        sys.exit(
+            f"error: {path / 'sweep.json'} does not exist (swarmgnn sweep writes it when the sweep ends);"
+            " give the sweep file instead to tabulate the trials evaluated so far"
+        )
+    return json.loads((path / "sweep.json").read_text())["trials"]
+
+
 def main() -> None:
     root = Path(sys.argv[1])
-    if not (root / "sweep.json").is_file():
-        sys.exit(f"error: {root / 'sweep.json'} does not exist (swarmgnn sweep writes it when the sweep ends)")
-    sweep = json.loads((root / "sweep.json").read_text())
     configs: dict[str, dict] = {}
-    for trial in sweep["trials"]:
+    for trial in trials_of(root):
         result = evaluated(trial)
         if result is None:
             continue
