@@ -12,15 +12,15 @@ actor, the same 3 through the critic's CNN), which gives the hours of the last c
 from __future__ import annotations
 
 import sys
-import time
 
 import torch
 
+from swarmgnn.experiment.timing import timed_calls
 from swarmgnn.models.cnn import CNNBackbone, CNNConfig
 
 CHANNELS = ([8, 8, 8], [16, 16, 16], [16, 16, 8], [64, 32, 16])
 KERNELS = (3, 5, 7)
-SECONDS = 2.0  # timed per cell, after one untimed pass
+SECONDS = 2.0  # timed per cell, after one untimed pass (experiment/timing.py)
 
 
 def seconds_per_image(net: CNNBackbone, images: torch.Tensor) -> float:
@@ -30,12 +30,8 @@ def seconds_per_image(net: CNNBackbone, images: torch.Tensor) -> float:
         net.zero_grad()
         net.encode(images).sum().backward()
 
-    step()
-    start, passes = time.perf_counter(), 0
-    while time.perf_counter() - start < SECONDS:
-        step()
-        passes += 1
-    return (time.perf_counter() - start) / passes / images.shape[0]
+    passes, elapsed = timed_calls(step, SECONDS)
+    return elapsed / passes / images.shape[0]
 
 
 def main() -> None:
