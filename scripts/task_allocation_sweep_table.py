@@ -39,10 +39,7 @@ def evaluated(trial: dict) -> dict | None:
 def trials_of(path: Path) -> list[dict]:
     """The trials (config_id, varied, seed, run_dir) of a sweep folder's sweep.json or of a sweep file."""
     if path.is_file():
-        return [
-            {"config_id": t.config_id, "varied": t.varied, "seed": t.seed, "run_dir": str(t.run_dir)}
-            for t in load_sweep(path).trials
-        ]
+        return [t.to_dict() for t in load_sweep(path).trials]
     if not (path / "sweep.json").is_file():
         sys.exit(
             f"error: {path / 'sweep.json'} does not exist (swarmgnn sweep writes it when the sweep ends);"

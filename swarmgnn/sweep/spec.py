@@ -111,6 +111,16 @@ class Trial:
     def name(self) -> str:
         return f"{self.config_id}-seed{self.seed}"
 
+    def to_dict(self) -> dict[str, Any]:
+        """The trial as sweep.json lists it (without its outcome)."""
+        return {
+            "trial": self.name,
+            "config_id": self.config_id,
+            "varied": self.varied,
+            "seed": self.seed,
+            "run_dir": str(self.run_dir),
+        }
+
 
 @dataclass(frozen=True)
 class Sweep:

@@ -37,13 +37,8 @@ class TrialRecord:
     evaluation: dict[str, dict[str, float]] | None = None  # team size -> policy -> normalized return
 
     def to_dict(self) -> dict[str, Any]:
-        t = self.trial
         return {
-            "trial": t.name,
-            "config_id": t.config_id,
-            "varied": t.varied,
-            "seed": t.seed,
-            "run_dir": str(t.run_dir),
+            **self.trial.to_dict(),
             "status": self.status,
             "error": self.error,
             "final_metric": None if math.isnan(self.final_metric) else self.final_metric,
